@@ -1,0 +1,225 @@
+"""The three model roles and their small protocols.
+
+- **Embedder**: ``embed(texts) -> (n, d) float32`` of unit vectors; ``name`` and ``dimension``.
+- **VLM**: task-level methods the pipeline and the tools call: ``caption``, ``verify``,
+  ``read_map``. A chat-based VLM only implements :meth:`ChatVLM.chat` and inherits the three
+  tasks built on prompts (package data). The simulated perception (``sim``) overrides the
+  tasks directly because it reads ground truth instead of pixels.
+- **LLM**: ``chat(messages, tools, tool_choice) -> ChatReply`` (OpenAI message format).
+
+Every backend counts its calls and tokens in ``usage`` so traces can report cost.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import threading
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from ..errors import MalformedReplyError
+from ..prompts import load_prompt
+
+if TYPE_CHECKING:
+    import numpy as np
+    from PIL.Image import Image
+
+    from ..types import MemoryRecord
+
+
+@dataclass
+class Usage:
+    """Calls and tokens used by one backend instance (thread-safe)."""
+
+    calls: int = 0
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    seconds: float = 0.0
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
+
+    def add(self, prompt_tokens: int = 0, completion_tokens: int = 0, seconds: float = 0.0) -> None:
+        with self._lock:
+            self.calls += 1
+            self.prompt_tokens += prompt_tokens
+            self.completion_tokens += completion_tokens
+            self.seconds += seconds
+
+    def snapshot(self) -> dict[str, float]:
+        with self._lock:
+            return {
+                "calls": self.calls,
+                "prompt_tokens": self.prompt_tokens,
+                "completion_tokens": self.completion_tokens,
+                "seconds": round(self.seconds, 4),
+            }
+
+
+class Backend:
+    """Common base: a ``provider:model`` name and a usage counter."""
+
+    provider: ClassVar[str] = ""
+
+    def __init__(self, model: str = "") -> None:
+        self.model = model
+        self.usage = Usage()
+
+    @property
+    def name(self) -> str:
+        return f"{self.provider}:{self.model}" if self.model else self.provider
+
+
+# ---------------------------------------------------------------------------------------------
+# Embedder
+
+
+class Embedder(Backend):
+    """Subclasses implement :meth:`_embed` and set ``dimension``; :meth:`embed` normalises."""
+
+    dimension: int = 0
+
+    def embed(self, texts: list[str]) -> np.ndarray:
+        import numpy as np
+
+        if not texts:
+            return np.zeros((0, self.dimension), dtype=np.float32)
+        vectors = np.asarray(self._embed(list(texts)), dtype=np.float32)
+        if vectors.ndim != 2 or vectors.shape[0] != len(texts):
+            raise MalformedReplyError(
+                f"{self.name} returned embeddings of shape {vectors.shape} for {len(texts)} texts"
+            )
+        norms = np.linalg.norm(vectors, axis=1, keepdims=True)
+        norms[norms == 0] = 1.0
+        return vectors / norms
+
+    def embed_one(self, text: str) -> np.ndarray:
+        return self.embed([text])[0]
+
+    def _embed(self, texts: list[str]) -> Any:
+        raise NotImplementedError
+
+
+# ---------------------------------------------------------------------------------------------
+# VLM
+
+
+@dataclass
+class CaptionRequest:
+    """Caption one segment: its 2x2 tile and where/when it was recorded."""
+
+    image: Image | None
+    segment_id: str
+    start_time: float
+    end_time: float
+    position: tuple[float, float, float]
+
+
+@dataclass
+class Verification:
+    present: bool
+    caption: str
+
+
+@dataclass
+class MapChoice:
+    """The VLM's reading of a cognitive map: the chosen candidate label (e.g. "C2") and why."""
+
+    label: str
+    reasoning: str = ""
+
+
+class VLM(Backend):
+    """Task-level vision-language model interface."""
+
+    def caption(self, request: CaptionRequest) -> str:
+        raise NotImplementedError
+
+    def verify(self, image: Image | None, record: MemoryRecord, target: str) -> Verification:
+        """Is ``target`` really in this memory? ``image`` is None when raw images are not used."""
+        raise NotImplementedError
+
+    def read_map(self, image: Image, question: str, candidates: list[dict[str, Any]]) -> MapChoice:
+        """Pick one of ``candidates`` (each with a ``label`` like "C1") from a cognitive map."""
+        raise NotImplementedError
+
+
+class ChatVLM(VLM):
+    """A VLM reached by chat messages with image parts. Subclasses implement :meth:`chat`."""
+
+    def chat(self, prompt: str, images: list[Image], system: str | None = None) -> str:
+        raise NotImplementedError
+
+    def caption(self, request: CaptionRequest) -> str:
+        images = [request.image] if request.image is not None else []
+        return self.chat(load_prompt("caption"), images).strip()
+
+    def verify(self, image: Image | None, record: MemoryRecord, target: str) -> Verification:
+        prompt = load_prompt("verify").format(target=target, caption=record.caption)
+        reply = self.chat(prompt, [image] if image is not None else [])
+        data = parse_json_object(reply, self.name)
+        present = data.get("present")
+        if not isinstance(present, bool):
+            raise MalformedReplyError(f"{self.name}: verification reply lacks a boolean 'present': {reply!r}")
+        return Verification(present=present, caption=str(data.get("caption") or record.caption))
+
+    def read_map(self, image: Image, question: str, candidates: list[dict[str, Any]]) -> MapChoice:
+        listing = "\n".join(
+            f"{c['label']}: ({c['x']:.1f}, {c['y']:.1f}) {c.get('description', '')}".rstrip()
+            for c in candidates
+        )
+        prompt = load_prompt("read_map").format(question=question, candidates=listing)
+        data = parse_json_object(self.chat(prompt, [image]), self.name)
+        label = str(data.get("label", "")).strip()
+        if label not in {c["label"] for c in candidates}:
+            raise MalformedReplyError(f"{self.name}: map reading chose unknown candidate {label!r}")
+        return MapChoice(label=label, reasoning=str(data.get("reasoning", "")))
+
+
+_JSON_BLOCK = re.compile(r"\{.*\}", re.DOTALL)
+
+
+def parse_json_object(text: str, who: str = "model") -> dict[str, Any]:
+    """Parse the first JSON object in a model reply (models like to wrap JSON in prose/fences)."""
+    match = _JSON_BLOCK.search(text or "")
+    if not match:
+        raise MalformedReplyError(f"{who}: expected a JSON object, got {text!r}")
+    try:
+        data = json.loads(match.group(0))
+    except json.JSONDecodeError as exc:
+        raise MalformedReplyError(f"{who}: reply is not valid JSON ({exc}): {text!r}") from exc
+    if not isinstance(data, dict):
+        raise MalformedReplyError(f"{who}: expected a JSON object, got {text!r}")
+    return data
+
+
+# ---------------------------------------------------------------------------------------------
+# LLM
+
+
+@dataclass
+class ToolCall:
+    id: str
+    name: str
+    arguments: dict[str, Any]
+    raw_arguments: str = ""
+
+
+@dataclass
+class ChatReply:
+    content: str | None
+    tool_calls: list[ToolCall] = field(default_factory=list)
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    raw: dict[str, Any] | None = None
+
+
+class LLM(Backend):
+    """Chat with tool calling in the OpenAI message format."""
+
+    def chat(
+        self,
+        messages: list[dict[str, Any]],
+        tools: list[dict[str, Any]] | None = None,
+        tool_choice: str | dict[str, Any] | None = None,
+    ) -> ChatReply:
+        raise NotImplementedError

@@ -1,0 +1,44 @@
+"""What every recording reader provides.
+
+A reader turns a path into a :class:`Recording`: a stable ``id`` (derived from the recording's
+content, so a re-run of a build produces the same segment ids and resumes) and ``frames()``, an
+iterator of :class:`~metamemory.types.Frame` in time order with poses at frame times.
+
+Caption-only recordings (a captions JSON built elsewhere) have no frames; they override
+``segments()`` to yield ready-captioned :class:`~metamemory.types.Segment`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+from ..types import Frame, Segment
+
+
+class Recording:
+    """Base class of all readers. Subclasses implement :meth:`frames` (or :meth:`segments`)."""
+
+    format: str = ""
+
+    def __init__(self, path: Path, recording_id: str) -> None:
+        self.path = Path(path)
+        self.id = recording_id
+        #: frames that could not be decoded (counted by whoever decodes them)
+        self.skipped_frames = 0
+
+    def frames(self) -> Iterator[Frame]:
+        raise NotImplementedError
+
+    def time_span(self) -> tuple[float, float] | None:
+        """First and last timestamp if known without decoding (for progress bars)."""
+        return None
+
+    def segments(self, seconds: float = 3.0) -> Iterator[Segment]:
+        """Split the frames into ``seconds``-long segments (see :mod:`metamemory.building.segmenter`)."""
+        from ..building.segmenter import segment_frames
+
+        yield from segment_frames(self.frames(), self.id, seconds)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({str(self.path)!r}, id={self.id!r})"

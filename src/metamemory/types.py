@@ -1,0 +1,106 @@
+"""Core value types shared by every part of metamemory.
+
+Coordinates are metres in the recording's frame; yaw is radians, counter-clockwise from +x;
+times are unix seconds (float).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # PIL is a core dependency, but keep import time low for the CLI
+    from PIL.Image import Image
+
+
+@dataclass(frozen=True)
+class Pose:
+    x: float
+    y: float
+    z: float = 0.0
+    yaw: float = 0.0
+
+
+@dataclass
+class Frame:
+    """One camera frame with its pose.
+
+    The image is decoded lazily by ``loader`` so that readers can stream long recordings and the
+    segmenter only decodes the frames it tiles. ``source`` names where the frame came from (a file
+    path, a bag topic and index) for error messages.
+    """
+
+    timestamp: float
+    pose: Pose
+    loader: Callable[[], Image]
+    source: str = ""
+
+    def image(self) -> Image:
+        """Decode the frame. Raises :class:`metamemory.errors.UnreadableFrameError` when it cannot."""
+        return self.loader()
+
+
+@dataclass
+class Segment:
+    """``t`` seconds of a recording: its frames, time span and mean pose.
+
+    ``caption`` is set for caption-only recordings (a captions file built elsewhere); frame-based
+    segments get their caption from the VLM during the build.
+    """
+
+    recording_id: str
+    index: int
+    start_time: float
+    end_time: float
+    position: tuple[float, float, float]
+    yaw: float
+    frames: list[Frame] = field(default_factory=list)
+    caption: str | None = None
+
+    @property
+    def id(self) -> str:
+        return segment_id(self.recording_id, self.index)
+
+    @property
+    def time(self) -> float:
+        return 0.5 * (self.start_time + self.end_time)
+
+
+def segment_id(recording_id: str, index: int) -> str:
+    """Stable id of a segment: a re-run of the same recording produces the same ids (resume)."""
+    return f"{recording_id}-{index:06d}"
+
+
+@dataclass
+class MemoryRecord:
+    """One stored memory: a segment's caption, its embedding, its position and its tiled image.
+
+    ``image_path`` is relative to the memory directory ("" for caption-only memories).
+    """
+
+    id: str
+    caption: str
+    embedding: Any  # numpy float32 vector, L2-normalised
+    time: float
+    start_time: float
+    end_time: float
+    x: float
+    y: float
+    z: float = 0.0
+    yaw: float = 0.0
+    image_path: str = ""
+    recording_id: str = ""
+    segment_index: int = 0
+
+    @property
+    def position(self) -> tuple[float, float]:
+        return (self.x, self.y)
+
+
+@dataclass
+class ScoredRecord:
+    """A record returned by a search, with its similarity (inner product of unit vectors)."""
+
+    record: MemoryRecord
+    score: float
