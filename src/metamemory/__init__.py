@@ -14,4 +14,13 @@ from .types import Frame, MemoryRecord, Pose, ScoredRecord, Segment
 
 __version__ = "0.1.0"
 
-__all__ = ["Frame", "Memory", "MemoryRecord", "MetamemoryError", "Pose", "ScoredRecord", "Segment", "__version__"]
+__all__ = [
+    "Frame",
+    "Memory",
+    "MemoryRecord",
+    "MetamemoryError",
+    "Pose",
+    "ScoredRecord",
+    "Segment",
+    "__version__",
+]

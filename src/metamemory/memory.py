@@ -91,7 +91,9 @@ class Memory:
         try:
             meta = json.loads(meta_path.read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError) as exc:
-            raise MetamemoryError(f"{meta_path} is unreadable ({exc}); the memory directory is damaged") from exc
+            raise MetamemoryError(
+                f"{meta_path} is unreadable ({exc}); the memory directory is damaged"
+            ) from exc
         version = meta.get("format_version")
         if version != FORMAT_VERSION:
             raise MemoryMismatchError(

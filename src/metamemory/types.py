@@ -104,3 +104,42 @@ class ScoredRecord:
 
     record: MemoryRecord
     score: float
+
+
+@dataclass
+class Evidence:
+    """A memory an answer rests on."""
+
+    id: str
+    caption: str
+    image_path: str
+    x: float
+    y: float
+
+
+@dataclass
+class Answer:
+    """The result of a question: a position (or None with a ``reason``), evidence, route and trace.
+
+    ``trace`` is a JSON-serialisable dict (steps, tool calls, model calls, tokens, timings).
+    """
+
+    question: str
+    position: tuple[float, float] | None
+    evidence: list[Evidence] = field(default_factory=list)
+    route: list[tuple[float, float]] = field(default_factory=list)
+    route_length: float | None = None
+    reasoning: str = ""
+    reason: str = ""
+    trace: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "question": self.question,
+            "answer": None if self.position is None else {"x": self.position[0], "y": self.position[1]},
+            "reason": self.reason or None,
+            "reasoning": self.reasoning,
+            "evidence": [vars(e) for e in self.evidence],
+            "route": {"waypoints": [list(p) for p in self.route], "length": self.route_length},
+            "trace": self.trace,
+        }
