@@ -1,0 +1,222 @@
+"""The ``metamemory`` command line: a thin layer over the library.
+
+Each command is a ``add_<name>(subparsers)`` that registers its flags and a ``cmd_<name>(args)``
+that calls library functions and prints. Errors a user can act on (MetamemoryError) print one
+line without a traceback and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .errors import MetamemoryError
+
+log = logging.getLogger("metamemory")
+
+EPILOG = """\
+examples:
+  metamemory build recordings/campus --memory mem --vlm openai:gpt-4o
+  metamemory build run1.bag --memory mem --vlm ollama:qwen2.5vl:7b --image-topic /camera/image_raw/compressed
+  metamemory build captions.json --memory mem          # captions made elsewhere: no VLM needed
+  metamemory inspect --memory mem --map overview.png
+"""
+
+
+def _add_backend_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group(
+        "model backends (provider:model, e.g. openai:gpt-4o, ollama:qwen2.5vl:7b, st:all-MiniLM-L6-v2)"
+    )
+    g.add_argument("--embedder", help="text embedder (default: st:all-MiniLM-L6-v2, bundled, offline)")
+    g.add_argument(
+        "--base-url", help="OpenAI-compatible endpoint, e.g. http://localhost:11434/v1 (env OPENAI_BASE_URL)"
+    )
+    g.add_argument("--api-key", help="API key for the endpoint (env OPENAI_API_KEY)")
+    g.add_argument("--timeout", type=float, help="seconds per model request (default 60)")
+    g.add_argument("--max-retries", type=int, help="retries on 429/5xx/connection errors (default 4)")
+    g.add_argument("--config", help="TOML settings file (default: $METAMEMORY_CONFIG or ./metamemory.toml)")
+
+
+def _settings(args: argparse.Namespace, **extra: Any):
+    from .config import load_settings
+
+    return load_settings(
+        args.config,
+        embedder=args.embedder,
+        base_url=args.base_url,
+        api_key=args.api_key,
+        timeout=args.timeout,
+        max_retries=args.max_retries,
+        **extra,
+    )
+
+
+# ---- build ---------------------------------------------------------------------------------
+
+
+def add_build(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "build",
+        help="build (or resume) a memory from a recording",
+        description="Cut a recording into segments, caption each with a VLM, embed the captions and store "
+        "caption, embedding, 2x2 tiled image and mean pose per segment. Re-running the same command "
+        "resumes: stored segments are skipped.",
+        epilog="recording formats (detected from the path, or --format):\n"
+        "  folder    DIR/camera/<unix-ts>.png + DIR/odometry.txt (timestamp x y z [qx qy qz qw])\n"
+        "  tum       DIR/rgb.txt + DIR/groundtruth.txt (TUM RGB-D)\n"
+        "  video     FILE.mp4 + poses CSV (--poses; default FILE.csv or poses.csv beside it)\n"
+        "  rosbag    ROS 1 .bag or ROS 2 bag folder (image + odometry/pose topics)\n"
+        "  captions  JSON list of {caption, time, position, start_time?, end_time?}\n\n" + EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("recording", help="path of the recording (folder, video, bag or captions JSON)")
+    p.add_argument("--memory", required=True, help="memory directory to create or extend")
+    p.add_argument("--format", help="recording format if detection is not wanted")
+    p.add_argument("--vlm", help="captioning VLM, e.g. openai:gpt-4o, vllm:Qwen/Qwen2.5-VL-7B-Instruct, sim")
+    p.add_argument("--segment-seconds", type=float, default=3.0, help="segment length in seconds (default 3)")
+    p.add_argument("--concurrency", type=int, help="model requests in flight at once (default 4)")
+    p.add_argument(
+        "--store-uri", help="Milvus server URI (http://host:19530); default: a Milvus Lite file in MEMDIR"
+    )
+    p.add_argument("--poses", help="video: CSV of timestamped poses")
+    p.add_argument(
+        "--start-time", type=float, help="video: unix time of the first frame (default: first pose)"
+    )
+    p.add_argument("--image-topic", help="rosbag: image topic (raw or compressed)")
+    p.add_argument("--pose-topic", help="rosbag: odometry / pose topic")
+    p.add_argument("--clip-to-poses", action="store_true", help="drop frames outside the pose time range")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_backend_flags(p)
+    p.set_defaults(func=cmd_build)
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from .backends.registry import resolve
+    from .building.pipeline import build_memory
+    from .memory import META_FILE, Memory
+    from .recordings import open_recording
+
+    settings = _settings(args, vlm=args.vlm, concurrency=args.concurrency)
+    options = {
+        k: v
+        for k, v in {
+            "poses": args.poses,
+            "start_time": args.start_time,
+            "image_topic": args.image_topic,
+            "pose_topic": args.pose_topic,
+        }.items()
+        if v is not None
+    }
+    recording = open_recording(
+        args.recording, format=args.format, clip_to_poses=args.clip_to_poses, **options
+    )
+    backend_options = settings.backend_options()
+    memdir = Path(args.memory)
+    embedder_spec = settings.embedder
+    if args.embedder is None and (memdir / META_FILE).exists():
+        embedder_spec = Memory.open(memdir).embedder_name  # extend with the embedder it was built with
+    embedder = resolve("embedder", embedder_spec, **backend_options)
+    memory = Memory.create(
+        memdir, embedder.name, embedder.dimension, store_uri=args.store_uri, embedder=embedder
+    )
+    caption_only = recording.format == "captions"
+    vlm = None
+    if not caption_only:
+        if not settings.vlm:
+            raise MetamemoryError(
+                "no VLM configured to caption the frames: pass --vlm (openai:gpt-4o with OPENAI_API_KEY, "
+                "ollama:qwen2.5vl:7b, vllm:MODEL --base-url URL) or --vlm sim for simulated recordings"
+            )
+        vlm = resolve("vlm", settings.vlm, recordings=[recording.path], **backend_options)
+    log.info("building %s (%s, id %s) into %s", recording.path, recording.format, recording.id, memdir)
+    with memory:
+        stats = build_memory(
+            recording,
+            memory,
+            vlm,
+            embedder,
+            seconds=args.segment_seconds,
+            concurrency=settings.concurrency,
+            progress=not args.no_progress,
+        )
+        total = memory.store.count()
+    state = "interrupted" if stats.interrupted else "done"
+    print(
+        f"{state}: {stats.added} segments added, {stats.already_stored} already stored, "
+        f"{stats.unreadable_frames} unreadable frames, {total} memories in {memdir} ({stats.seconds:.1f} s)"
+    )
+    return 130 if stats.interrupted else 0
+
+
+# ---- inspect -------------------------------------------------------------------------------
+
+
+def add_inspect(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("inspect", help="summarise a memory (counts, time span, extent) and draw its map")
+    p.add_argument("--memory", required=True, help="memory directory")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.add_argument("--map", metavar="PNG", help="write a PNG of the memory positions coloured by time")
+    p.set_defaults(func=cmd_inspect)
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from .memory import Memory
+    from .summary import format_summary, summarize, write_trajectory_map
+
+    with Memory.open(args.memory) as memory:
+        summary = summarize(memory)
+        if args.map:
+            summary["map"] = str(write_trajectory_map(memory, args.map))
+    print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
+    if args.map and not args.json:
+        print(f"map         {summary['map']}")
+    return 0
+
+
+# ---- main ----------------------------------------------------------------------------------
+
+COMMANDS = [add_build, add_inspect]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="metamemory",
+        description="A semantic-spatial memory for robots: build a memory from a recording, then ask "
+        "where things are and get a position, the evidence and a route (Meta-Memory).",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    parser.add_argument("-q", "--quiet", action="store_true", help="warnings and errors only")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for add in COMMANDS:
+        add(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
+    logging.basicConfig(level=level, format="metamemory: %(message)s")
+    logging.captureWarnings(True)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except MetamemoryError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

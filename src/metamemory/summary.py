@@ -1,0 +1,91 @@
+"""Summaries of a memory: counts, time span, extent, and a trajectory map."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from .memory import Memory
+
+
+def summarize(memory: Memory) -> dict[str, Any]:
+    """What ``metamemory inspect --json`` prints."""
+    ids, xyz, times = memory.store.positions()
+    summary: dict[str, Any] = {
+        "memory": str(memory.root),
+        "count": len(ids),
+        "embedder": {"name": memory.embedder_name, "dimension": memory.dimension},
+        "store_uri": memory.store_uri,
+        "format_version": memory.meta["format_version"],
+        "recordings": memory.meta.get("recordings", {}),
+        "time_span": None,
+        "extent": None,
+    }
+    if len(ids):
+        summary["time_span"] = {
+            "start": float(times.min()),
+            "end": float(times.max()),
+            "seconds": float(times.max() - times.min()),
+        }
+        lo, hi = xyz[:, :2].min(axis=0), xyz[:, :2].max(axis=0)
+        summary["extent"] = {
+            "x_min": float(lo[0]),
+            "x_max": float(hi[0]),
+            "y_min": float(lo[1]),
+            "y_max": float(hi[1]),
+            "width": float(hi[0] - lo[0]),
+            "height": float(hi[1] - lo[1]),
+        }
+    return summary
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    lines = [
+        f"memory      {summary['memory']}",
+        f"memories    {summary['count']}",
+        f"embedder    {summary['embedder']['name']} ({summary['embedder']['dimension']}-d)",
+        f"store       {summary['store_uri']}",
+    ]
+    span = summary["time_span"]
+    if span:
+        lines.append(f"time span   {span['start']:.1f} .. {span['end']:.1f} ({span['seconds'] / 60:.1f} min)")
+    ext = summary["extent"]
+    if ext:
+        lines.append(
+            f"extent      x {ext['x_min']:.1f} .. {ext['x_max']:.1f}, y {ext['y_min']:.1f} .. {ext['y_max']:.1f} "
+            f"({ext['width']:.0f} m x {ext['height']:.0f} m)"
+        )
+    for rid, rec in summary["recordings"].items():
+        state = "complete" if rec.get("complete") else "incomplete (re-run build to resume)"
+        lines.append(
+            f"recording   {rid}: {rec.get('segments_stored', 0)} segments, {state}, {rec.get('path')}"
+        )
+    return "\n".join(lines)
+
+
+def write_trajectory_map(memory: Memory, path: str | Path) -> Path:
+    """A PNG of the memory positions, the trajectory coloured by time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ids, xyz, times = memory.store.positions()
+    fig, ax = plt.subplots(figsize=(8, 8), dpi=100)
+    if len(ids):
+        minutes = (times - times.min()) / 60.0
+        ax.plot(xyz[:, 0], xyz[:, 1], color="0.8", linewidth=0.8, zorder=1)
+        points = ax.scatter(xyz[:, 0], xyz[:, 1], c=minutes, cmap="viridis", s=8, zorder=2)
+        fig.colorbar(points, ax=ax, label="minutes since start", shrink=0.8)
+        ax.set_aspect("equal", adjustable="datalim")
+    else:
+        ax.text(0.5, 0.5, "empty memory", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{memory.root.name}: {len(ids)} memories")
+    ax.grid(True, alpha=0.3)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+    return path
