@@ -6,6 +6,7 @@
       memory.json     {"format_version", "embedder": {"name", "dimension"}, "store_uri", "recordings"}
       milvus.db       the Milvus Lite file (absent when store_uri points at a Milvus server)
       images/         one 2x2 tiled JPEG per segment, <segment id>.jpg
+      topomap.npz     the cached topological map over the stored positions (rebuilt when stale)
 
 Opening a memory with another embedder than the one it was built with fails: the vectors would
 be meaningless.
@@ -22,13 +23,16 @@ from typing import TYPE_CHECKING, Any
 from .errors import MemoryMismatchError, MetamemoryError
 
 if TYPE_CHECKING:
-    from .backends.base import Embedder
+    from .backends.base import LLM, VLM, Embedder
     from .store.base import MemoryStore
+    from .topomap import TopoMap
+    from .types import Answer
 
 FORMAT_VERSION = 1
 META_FILE = "memory.json"
 IMAGES_DIR = "images"
 DEFAULT_STORE_FILE = "milvus.db"
+TOPOMAP_FILE = "topomap.npz"
 
 
 class Memory:
@@ -39,6 +43,8 @@ class Memory:
         self.meta = meta
         self._embedder = embedder
         self._store: MemoryStore | None = None
+        self._topomap: TopoMap | None = None
+        self._topomap_count = -1
 
     # ---- creation and opening -------------------------------------------------------------
 
@@ -154,6 +160,33 @@ class Memory:
 
             self._embedder = resolve("embedder", self.embedder_name)
         return self._embedder
+
+    def topomap(self) -> TopoMap:
+        """The topological map over all stored positions: cached in MEMDIR/topomap.npz, reused when
+        the memory is unchanged, extended when memories were added, rebuilt otherwise."""
+        count = self.store.count()
+        if self._topomap is None or count != self._topomap_count:
+            from .topomap import TopoMap
+
+            ids, xyz, times = self.store.positions()
+            recordings = [i.rsplit("-", 1)[0] for i in ids]  # segment ids are <recording id>-<index>
+            self._topomap = TopoMap.load_or_build(self.root / TOPOMAP_FILE, ids, xyz, times, recordings)
+            self._topomap_count = count
+        return self._topomap
+
+    def ask(
+        self,
+        question: str,
+        *,
+        llm: LLM | None = None,
+        vlm: VLM | None = None,
+        at: tuple[float, float] | None = None,
+        planner: str = "auto",
+    ) -> Answer:
+        """Answer a location question (see :func:`metamemory.agent.ask.answer_question`)."""
+        from .agent.ask import answer_question
+
+        return answer_question(self, question, llm=llm, vlm=vlm, at=at, planner=planner)
 
     def close(self) -> None:
         if self._store is not None:

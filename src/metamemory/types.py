@@ -132,6 +132,8 @@ class Answer:
     reasoning: str = ""
     reason: str = ""
     trace: dict[str, Any] = field(default_factory=dict)
+    #: the last cognitive map MI drew (a ``CognitiveMap`` with ``image`` and ``save``), if any
+    cognitive_map: Any = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         return {

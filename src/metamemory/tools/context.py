@@ -32,6 +32,8 @@ class ToolContext:
     time_window: tuple[float, float] | None = None
     #: records seen by any tool, by id (the agent's answer must rest on these)
     seen: dict[str, MemoryRecord] = field(default_factory=dict)
+    #: cognitive maps MI drew, in order (the CLI's --map writes the last one)
+    maps: list[Any] = field(default_factory=list)
 
     def load_image(self, record: MemoryRecord) -> Image | None:
         if not self.use_images or not record.image_path:

@@ -1,0 +1,121 @@
+"""Answer one question over a memory: pick the planner, run it, attach evidence and a route."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from ..errors import MetamemoryError
+from ..tools.context import ToolContext
+from ..tools.mi import mi_tool
+from ..tools.srr import srr_tool
+from ..tools.ssr import ssr_tool
+from ..types import Answer, Evidence
+from .planner import RulePlanner
+from .trace import Trace
+
+if TYPE_CHECKING:
+    from ..backends.base import LLM, VLM
+    from ..memory import Memory
+
+#: an LLM's answer must lie within this distance (m) of a stored memory or a retrieved candidate
+MAX_OFF_MAP = 10.0
+PLANNERS = ("auto", "rules", "llm")
+
+
+def answer_question(
+    memory: Memory,
+    question: str,
+    *,
+    llm: LLM | None = None,
+    vlm: VLM | None = None,
+    at: tuple[float, float] | None = None,
+    planner: str = "auto",
+    use_images: bool = True,
+    tools: tuple[str, ...] = ("ssr", "srr", "mi"),
+    time_window: tuple[float, float] | None = None,
+    max_steps: int = 8,
+) -> Answer:
+    """Answer ``question``: the LLM agent when an LLM is given (``planner`` auto/llm), else the rules.
+
+    ``at`` is the asker's position (also the route's start; default: the recording's last pose).
+    ``use_images=False`` and a reduced ``tools`` tuple are the paper's ablations.
+    """
+    if planner not in PLANNERS:
+        raise MetamemoryError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
+    if planner == "llm" and llm is None:
+        raise MetamemoryError("--planner llm needs an LLM: pass --llm (e.g. openai:gpt-4o)")
+    ctx = ToolContext(memory, vlm=vlm, llm=llm, use_images=use_images, time_window=time_window)
+    vlm_before = vlm.usage.snapshot() if vlm is not None else None
+    if llm is not None and planner != "rules":
+        from .loop import run_agent
+
+        makers = {"ssr": ssr_tool, "srr": srr_tool, "mi": mi_tool}
+        context = f"The asker is at ({at[0]:.2f}, {at[1]:.2f})." if at is not None else ""
+        result = run_agent(
+            question,
+            llm,
+            [makers[name](ctx) for name in tools],
+            max_steps=max_steps,
+            validate_position=lambda x, y: _validate(ctx, x, y),
+            context=context,
+        )
+        position, ids, reasoning, reason, trace = (
+            result.position,
+            result.evidence_ids,
+            result.reasoning,
+            result.reason,
+            result.trace,
+        )
+    else:
+        trace = Trace(question)
+        plan = RulePlanner(ctx, trace, at=at, tools=tools).run(question)
+        position, ids, reasoning, reason = plan.position, plan.evidence_ids, plan.reasoning, plan.reason
+        trace.finish("answered" if position is not None else "failed", reason)
+    if vlm is not None and vlm_before is not None:
+        after = vlm.usage.snapshot()
+        trace.record_model_call(
+            "vlm",
+            int(after["prompt_tokens"] - vlm_before["prompt_tokens"]),
+            int(after["completion_tokens"] - vlm_before["completion_tokens"]),
+            float(after["seconds"] - vlm_before["seconds"]),
+            content=f"{int(after['calls'] - vlm_before['calls'])} VLM call(s) made by the tools",
+        )
+    evidence = []
+    for i in dict.fromkeys(ids):
+        record = ctx.seen.get(i)
+        if record is None:
+            got = memory.store.get([i])
+            record = got[0] if got else None
+        if record is not None:
+            evidence.append(Evidence(record.id, record.caption, record.image_path, record.x, record.y))
+    answer = Answer(question, position, evidence, reasoning=reasoning, reason=reason, trace=trace.to_json())
+    answer.cognitive_map = ctx.maps[-1] if ctx.maps else None
+    if position is not None:
+        start = at if at is not None else _last_pose(memory)
+        if start is not None:
+            route = memory.topomap().shortest_path(start, position)
+            if route is not None:
+                answer.route, answer.route_length = list(route.waypoints), float(route.length)
+    return answer
+
+
+def _validate(ctx: ToolContext, x: float, y: float) -> str | None:
+    """None if (x, y) is a real place: near a retrieved candidate or a stored memory."""
+    for r in ctx.seen.values():
+        if math.dist((r.x, r.y), (x, y)) <= MAX_OFF_MAP:
+            return None
+    topo = ctx.memory.topomap()
+    node = topo.positions[topo.nearest_node(x, y)]
+    d = math.dist((float(node[0]), float(node[1])), (x, y))
+    if d <= MAX_OFF_MAP:
+        return None
+    return (
+        f"({x:.1f}, {y:.1f}) is {d:.0f} m from the nearest stored memory; answer with the position of a "
+        "retrieved candidate or a point on the map"
+    )
+
+
+def _last_pose(memory: Memory) -> tuple[float, float] | None:
+    ids, xyz, _ = memory.store.positions()
+    return (float(xyz[-1, 0]), float(xyz[-1, 1])) if len(ids) else None
