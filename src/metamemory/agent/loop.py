@@ -1,0 +1,380 @@
+"""The tool-calling agent: an LLM chooses tools until it calls ``final_answer``.
+
+Step 1 forces the first tool (SSR); later steps require a tool call. Mistakes the model makes
+(bad tool-call JSON, a plain-text reply, unknown tools or arguments, a final answer that is not
+finite, cites unseen evidence or is rejected by ``validate_position``) are shown back to it as
+observations and retried a bounded number of times. Bugs in tools propagate. The answer comes
+only from the typed arguments of ``final_answer``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from ..backends.base import LLM, ToolCall
+from ..errors import MalformedReplyError, MetamemoryError
+from ..prompts import load_prompt
+from ..tools.base import Tool, ToolError
+from .trace import ModelCallRecord, ToolCallRecord, Trace
+
+FINAL_ANSWER = "final_answer"
+
+PositionValidator = Callable[[float, float], str | None]
+
+
+class AgentError(MetamemoryError):
+    """The agent was set up wrongly: an unknown first tool, clashing tool names, bad limits."""
+
+
+@dataclass
+class AgentResult:
+    """The outcome of one run: a position with evidence, or ``None`` with the ``reason``."""
+
+    position: tuple[float, float] | None
+    evidence_ids: list[str]
+    reasoning: str
+    reason: str
+    trace: Trace
+
+    @property
+    def answered(self) -> bool:
+        return self.position is not None
+
+
+def final_answer_tool() -> Tool:
+    """The tool the model calls to answer; the loop handles it, it is never run as a function."""
+
+    def _not_callable(**_: Any) -> dict[str, Any]:
+        raise ToolError("final_answer is handled by the agent loop")
+
+    return Tool(
+        name=FINAL_ANSWER,
+        description=(
+            "Give the answer: the position (x, y) in the memory's frame of a memory or candidate a "
+            "tool returned, the ids of the memories it rests on, and a short reasoning."
+        ),
+        parameters={
+            "type": "object",
+            "properties": {
+                "x": {"type": "number", "description": "x coordinate in metres"},
+                "y": {"type": "number", "description": "y coordinate in metres"},
+                "evidence_ids": {
+                    "type": "array",
+                    "items": {"type": "string"},
+                    "description": "ids of the memories (returned by tools) the answer rests on",
+                },
+                "reasoning": {"type": "string", "description": "one or two sentences: why here"},
+            },
+            "required": ["x", "y", "evidence_ids", "reasoning"],
+            "additionalProperties": False,
+        },
+        fn=_not_callable,
+    )
+
+
+def system_prompt(first_tool: str) -> str:
+    """The agent's system prompt (``prompts/agent_system.txt``) naming the first tool."""
+    return load_prompt("agent_system").replace("{first_tool}", first_tool or "the semantic search tool")
+
+
+def run_agent(
+    question: str,
+    llm: LLM,
+    tools: list[Tool],
+    *,
+    first_tool: str = "ssr",
+    max_steps: int = 8,
+    max_malformed: int = 2,
+    validate_position: PositionValidator | None = None,
+    context: str = "",
+) -> AgentResult:
+    """Answer ``question`` with ``llm`` calling ``tools``; at most ``max_steps`` model calls.
+
+    ``first_tool`` is forced until it has returned a result ("" forces nothing). Up to ``max_malformed``
+    unusable replies are retried with feedback; one more ends the run as failed.
+    ``validate_position(x, y)`` returns an error message for an unacceptable answer, else None.
+    ``context`` (e.g. the robot's current position) is appended to the question.
+    """
+    by_name = _index_tools(tools, first_tool)
+    if max_steps < 1 or max_malformed < 0:
+        raise AgentError(f"need max_steps >= 1 and max_malformed >= 0, got {max_steps} and {max_malformed}")
+    final_tool = final_answer_tool()
+    schemas = [tool.openai_schema() for tool in tools] + [final_tool.openai_schema()]
+    user = question.strip() + (f"\n\nContext: {context.strip()}" if context.strip() else "")
+    head = [{"role": "system", "content": system_prompt(first_tool)}, {"role": "user", "content": user}]
+
+    trace = Trace(question)
+    state = _RunState(first_done=not first_tool)
+
+    def failed(reason: str) -> AgentResult:
+        trace.finish("failed", reason)
+        return AgentResult(None, [], "", reason, trace)
+
+    for step_number in range(1, max_steps + 1):
+        forced = not state.first_done
+        choice: str | dict[str, Any] = (
+            {"type": "function", "function": {"name": first_tool}} if forced else "required"
+        )
+        before = llm.usage.snapshot()
+        start = time.perf_counter()
+        try:
+            reply = llm.chat(head + trace.to_messages(), tools=schemas, tool_choice=choice)
+        except MalformedReplyError as exc:
+            after = llm.usage.snapshot()
+            call = ModelCallRecord(
+                "llm",
+                int(after["prompt_tokens"] - before["prompt_tokens"]),
+                int(after["completion_tokens"] - before["completion_tokens"]),
+                time.perf_counter() - start,
+            )
+            problem = f"the reply could not be read: {exc}"
+            trace.add("error", model_call=call, feedback=_feedback(problem, first_tool if forced else ""))
+            if state.malformed(problem) > max_malformed:
+                return failed(state.give_up_reason(max_malformed))
+            continue
+        call = ModelCallRecord(
+            "llm", reply.prompt_tokens, reply.completion_tokens, time.perf_counter() - start
+        )
+
+        if not reply.tool_calls:
+            problem = "the reply called no tool"
+            trace.add(
+                "error",
+                reply.content or "",
+                model_call=call,
+                feedback=_feedback(problem, first_tool if forced else ""),
+            )
+            if state.malformed(problem) > max_malformed:
+                return failed(state.give_up_reason(max_malformed))
+            continue
+
+        records: list[ToolCallRecord] = []
+        answer: tuple[tuple[float, float], list[str], str] | None = None
+        rejected: str | None = None
+        for i, tool_call in enumerate(reply.tool_calls, start=1):
+            call_id = state.unique_id(tool_call.id, f"call_{step_number}_{i}")
+            if answer is not None:
+                records.append(
+                    _record(tool_call, call_id, error="not run: final_answer was already accepted")
+                )
+            elif tool_call.name == FINAL_ANSWER:
+                start_final = time.perf_counter()
+                try:
+                    answer = _check_final(tool_call, final_tool, state, first_tool, validate_position)
+                    result: dict[str, Any] = {"accepted": True}
+                    records.append(_record(tool_call, call_id, result=result, start=start_final))
+                except ToolError as exc:
+                    rejected = str(exc)
+                    records.append(_record(tool_call, call_id, error=rejected, start=start_final))
+            else:
+                record = _run_tool(by_name, tool_call, call_id)
+                records.append(record)
+                if record.result is not None:
+                    # the first tool counts as done only once it has returned something
+                    state.first_done = state.first_done or tool_call.name == first_tool
+                    state.seen.update(_strings(record.result))
+
+        if answer is not None:
+            trace.add("final", reply.content or "", records, call)
+            trace.finish("answered")
+            (x, y), evidence_ids, reasoning = answer
+            return AgentResult((x, y), evidence_ids, reasoning, "", trace)
+        trace.add("model", reply.content or "", records, call)
+        if rejected is not None and state.malformed(f"final_answer rejected: {rejected}") > max_malformed:
+            return failed(state.give_up_reason(max_malformed))
+
+    return failed(f"step limit ({max_steps}) reached without an answer")
+
+
+@dataclass
+class _RunState:
+    first_done: bool
+    malformed_count: int = 0
+    last_problem: str = ""
+
+    def __post_init__(self) -> None:
+        self.seen: set[str] = set()  # every string a tool returned: the ids evidence may cite
+        self.used_ids: set[str] = set()
+
+    def unique_id(self, given: str, fallback: str) -> str:
+        # servers that omit ids get "call_0" from the backend at every step; history needs unique ids
+        call_id = given if given and given not in self.used_ids else fallback
+        while call_id in self.used_ids:
+            call_id += "_"
+        self.used_ids.add(call_id)
+        return call_id
+
+    def malformed(self, problem: str) -> int:
+        self.malformed_count += 1
+        self.last_problem = problem
+        return self.malformed_count
+
+    def give_up_reason(self, max_malformed: int) -> str:
+        return (
+            f"{self.malformed_count} unusable model replies (at most {max_malformed} retried); "
+            f"last problem: {self.last_problem}"
+        )
+
+
+def _index_tools(tools: list[Tool], first_tool: str) -> dict[str, Tool]:
+    by_name: dict[str, Tool] = {}
+    for tool in tools:
+        if tool.name == FINAL_ANSWER:
+            raise AgentError(f"a tool may not be named {FINAL_ANSWER!r}: the agent adds that tool itself")
+        if tool.name in by_name:
+            raise AgentError(f"two tools are named {tool.name!r}; tool names must be unique")
+        by_name[tool.name] = tool
+    if first_tool and first_tool not in by_name:
+        raise AgentError(
+            f"first tool {first_tool!r} is not among the tools given ({', '.join(by_name) or 'none'}); "
+            "pass the tool or choose another first_tool"
+        )
+    return by_name
+
+
+def _feedback(problem: str, forced_tool: str) -> str:
+    what = f"the {forced_tool} tool" if forced_tool else f"one of the tools or {FINAL_ANSWER}"
+    return (
+        f"Your last reply was not usable: {problem}. Reply by calling {what}, with arguments that are "
+        "a valid JSON object matching the tool's parameters."
+    )
+
+
+def _record(
+    tool_call: ToolCall,
+    call_id: str,
+    result: dict[str, Any] | None = None,
+    error: str | None = None,
+    start: float | None = None,
+) -> ToolCallRecord:
+    arguments = (
+        tool_call.arguments if isinstance(tool_call.arguments, dict) else {"_raw": tool_call.arguments}
+    )
+    seconds = time.perf_counter() - start if start is not None else 0.0
+    return ToolCallRecord(tool_call.name, arguments, result, error, seconds, call_id)
+
+
+def _run_tool(by_name: dict[str, Tool], tool_call: ToolCall, call_id: str) -> ToolCallRecord:
+    """Run one call; the model's mistakes become an error record, other exceptions propagate."""
+    start = time.perf_counter()
+    tool = by_name.get(tool_call.name)
+    if tool is None:
+        known = ", ".join([*by_name, FINAL_ANSWER])
+        return _record(tool_call, call_id, error=f"unknown tool {tool_call.name!r}; the tools are {known}")
+    problem = check_arguments(tool.parameters, tool_call.arguments)
+    if problem:
+        return _record(tool_call, call_id, error=f"{tool.name}: {problem}", start=start)
+    try:
+        result = tool.run(**tool_call.arguments)
+    except ToolError as exc:
+        return _record(tool_call, call_id, error=str(exc), start=start)
+    if not isinstance(result, dict):
+        raise TypeError(
+            f"tool {tool.name!r} returned {type(result).__name__}, not a dict (a bug in the tool)"
+        )
+    return _record(tool_call, call_id, result=result, start=start)
+
+
+def _check_final(
+    tool_call: ToolCall,
+    final_tool: Tool,
+    state: _RunState,
+    first_tool: str,
+    validate_position: PositionValidator | None,
+) -> tuple[tuple[float, float], list[str], str]:
+    """The typed answer of a ``final_answer`` call, or :class:`ToolError` saying what is wrong."""
+    arguments = tool_call.arguments
+    problem = check_arguments(final_tool.parameters, arguments)
+    if problem:
+        raise ToolError(f"{FINAL_ANSWER}: {problem}")
+    x, y = float(arguments["x"]), float(arguments["y"])
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ToolError(
+            f"{FINAL_ANSWER}: x and y must be finite numbers, got {arguments['x']!r}, {arguments['y']!r}"
+        )
+    if not state.first_done:
+        raise ToolError(f"call {first_tool} before answering")
+    evidence_ids = list(dict.fromkeys(arguments["evidence_ids"]))
+    if not evidence_ids:
+        raise ToolError(f"{FINAL_ANSWER}: give the id of at least one memory a tool returned in evidence_ids")
+    unseen = [i for i in evidence_ids if i not in state.seen]
+    if unseen:
+        raise ToolError(
+            f"{FINAL_ANSWER}: evidence ids {unseen} were not returned by any tool; cite returned ids only"
+        )
+    if validate_position is not None:
+        message = validate_position(x, y)
+        if message:
+            raise ToolError(f"{FINAL_ANSWER}: position ({x:g}, {y:g}) rejected: {message}")
+    return (x, y), evidence_ids, str(arguments["reasoning"])
+
+
+def _strings(value: Any) -> set[str]:
+    """All strings (values and keys) inside a JSON-like value."""
+    if isinstance(value, str):
+        return {value}
+    if isinstance(value, dict):
+        out = {str(k) for k in value}
+        for v in value.values():
+            out |= _strings(v)
+        return out
+    if isinstance(value, list | tuple):
+        out = set()
+        for v in value:
+            out |= _strings(v)
+        return out
+    return set()
+
+
+_JSON_TYPES: dict[str, Callable[[Any], bool]] = {
+    "number": lambda v: isinstance(v, int | float) and not isinstance(v, bool),
+    "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "string": lambda v: isinstance(v, str),
+    "boolean": lambda v: isinstance(v, bool),
+    "array": lambda v: isinstance(v, list),
+    "object": lambda v: isinstance(v, dict),
+    "null": lambda v: v is None,
+}
+
+
+def check_arguments(schema: dict[str, Any], arguments: Any) -> str | None:
+    """Check tool-call arguments against a JSON Schema subset (type, enum, properties, required,
+    additionalProperties, items). Returns the first problem as a sentence, or None."""
+    if not isinstance(arguments, dict):
+        return f"arguments must be a JSON object, got {type(arguments).__name__}"
+    return _check(schema, arguments, "arguments", top=True)
+
+
+def _check(schema: dict[str, Any], value: Any, where: str, top: bool = False) -> str | None:
+    types = schema.get("type")
+    if types is not None:
+        names = [types] if isinstance(types, str) else list(types)
+        if not any(_JSON_TYPES.get(t, lambda _: True)(value) for t in names):
+            return f"{where} must be of type {' or '.join(names)}, got {value!r}"
+    if "enum" in schema and value not in schema["enum"]:
+        return f"{where} must be one of {schema['enum']}, got {value!r}"
+    if isinstance(value, dict):
+        properties = schema.get("properties", {})
+        missing = [k for k in schema.get("required", []) if k not in value]
+        if missing:
+            return f"{where} lacks required field(s) {missing}"
+        # Tool.run rejects unknown top-level arguments anyway; nested ones only when the schema says so
+        if top or schema.get("additionalProperties") is False:
+            unknown = sorted(set(value) - set(properties))
+            if unknown:
+                return f"{where} has unknown field(s) {unknown}; allowed: {sorted(properties)}"
+        for key, sub in properties.items():
+            if key in value:
+                problem = _check(sub, value[key], f"{where}.{key}" if not top else key)
+                if problem:
+                    return problem
+    if isinstance(value, list) and isinstance(schema.get("items"), dict):
+        for i, item in enumerate(value):
+            problem = _check(schema["items"], item, f"{where}[{i}]")
+            if problem:
+                return problem
+    return None
