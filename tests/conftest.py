@@ -8,3 +8,93 @@ import os
 os.environ.setdefault("METAMEMORY_BLOCK_REQUESTS", "1")
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
+
+
+import math  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+
+
+def write_folder_recording(
+    root: Path, n_frames: int = 40, fps: float = 2.0, t0: float = 1_700_000_000.0, size=(64, 48), speed=1.0
+) -> Path:
+    """A SpaceLocQA-layout recording: camera/<ts>.png + odometry.txt, walking along +x at `speed` m/s."""
+    from PIL import Image
+
+    camera = root / "camera"
+    camera.mkdir(parents=True)
+    lines = []
+    for i in range(n_frames):
+        t = t0 + i / fps
+        shade = (i * 37) % 256
+        Image.new("RGB", size, (shade, 255 - shade, (i * 11) % 256)).save(camera / f"{t:.6f}.png")
+    # poses every 0.25 s, covering every frame time
+    n_poses = int(math.ceil((n_frames - 1) / fps / 0.25)) + 1
+    for j in range(n_poses):
+        t = t0 + j * 0.25
+        lines.append(f"{t:.6f} {speed * j * 0.25:.4f} 0.0 0.0 0 0 0 1")
+    (root / "odometry.txt").write_text("\n".join(lines) + "\n")
+    return root
+
+
+@pytest.fixture
+def folder_recording(tmp_path: Path) -> Path:
+    return write_folder_recording(tmp_path / "rec")
+
+
+# ---- a hand-made memory with known positions and captions -------------------------------------
+
+CORRIDOR = "a grey corridor with white walls"
+SPECIAL = {
+    (0.0, 0.0): "the gym entrance with a sign that reads Gym",
+    (10.0, 0.0): "a red vending machine next to a wooden door",
+    (40.0, 0.0): "a white refrigerator in a small kitchen",
+    (42.0, 0.0): "a microwave on a kitchen counter under a window",
+    (60.0, 0.0): "a blue vending machine beside a notice board",
+    (100.0, 30.0): "a vending machine with snacks",
+    (100.0, 50.0): "the library entrance with a sign that reads Library",
+    (50.0, -40.0): "a green vending machine at the end of a dead-end corridor",
+    (100.0, 40.0): "a white refrigerator in a storage room",
+}
+
+
+def hand_layout() -> list[tuple[float, float, str]]:
+    """An L-shaped corridor (0,0)->(100,0)->(100,50) and a dead-end branch (50,0)->(50,-40), a point every 2 m."""
+    points = [(float(x), 0.0) for x in range(0, 101, 2)]
+    points += [(100.0, float(y)) for y in range(2, 51, 2)]
+    points += [(50.0, float(-y)) for y in range(2, 41, 2)]
+    return [(x, y, SPECIAL.get((x, y), CORRIDOR)) for x, y in points]
+
+
+@pytest.fixture
+def hand_memory(tmp_path: Path):
+    """A Memory (fake hashing embedder, Milvus Lite) over :func:`hand_layout`; one recording per branch."""
+    from metamemory.backends.registry import resolve
+    from metamemory.memory import Memory
+    from metamemory.types import MemoryRecord
+
+    embedder = resolve("embedder", "fake:hash-64")
+    memory = Memory.create(tmp_path / "hand-mem", embedder.name, embedder.dimension, embedder=embedder)
+    layout = hand_layout()
+    vectors = embedder.embed([c for _, _, c in layout])
+    records = []
+    for i, ((x, y, caption), v) in enumerate(zip(layout, vectors, strict=True)):
+        rec = "branch" if (x == 50.0 and y < 0) else "main"
+        records.append(
+            MemoryRecord(
+                f"{rec}-{i:06d}",
+                caption,
+                v,
+                1000.0 + 3 * i,
+                999.0 + 3 * i,
+                1001.0 + 3 * i,
+                x,
+                y,
+                recording_id=rec,
+                segment_index=i,
+            )
+        )
+    memory.store.add(records)
+    yield memory
+    memory.close()
