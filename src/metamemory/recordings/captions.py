@@ -1,0 +1,101 @@
+"""Caption-only recordings: a JSON list of captioned, positioned segments built elsewhere.
+
+Each entry (the layout ReMEmbR-style preprocessing writes)::
+
+    {"caption": "a red vending machine by the stairs", "time": 1700000012.5,
+     "position": [3.2, -1.0, 0.0], "start_time": 1700000011.0, "end_time": 1700000014.0}
+
+``position`` may have two numbers (z = 0); ``start_time``/``end_time`` default to ``time``;
+an optional ``yaw`` (or ``theta``) in radians is kept. The file may also be an object with the
+list under ``"segments"``. Entries become one segment each, sorted by time.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from ..errors import RecordingError
+from ..types import Frame, Segment
+from .base import Recording
+from .poses import content_id
+
+
+def _number(entry: dict[str, Any], key: str, where: str, default: float | None = None) -> float:
+    value = entry.get(key, default)
+    if value is None:
+        raise RecordingError(f"{where}: missing field {key!r}.")
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise RecordingError(f"{where}: field {key!r} must be a finite number, got {value!r}.")
+    return float(value)
+
+
+def parse_entry(entry: Any, where: str) -> tuple[float, float, float, tuple[float, float, float], float, str]:
+    """``(time, start, end, position, yaw, caption)`` of one entry, or a RecordingError naming it."""
+    if not isinstance(entry, dict):
+        raise RecordingError(
+            f"{where}: expected an object with caption, time and position, got {type(entry).__name__}."
+        )
+    caption = entry.get("caption")
+    if not isinstance(caption, str) or not caption.strip():
+        raise RecordingError(f"{where}: field 'caption' must be a non-empty string, got {caption!r}.")
+    t = _number(entry, "time", where)
+    start = _number(entry, "start_time", where, t)
+    end = _number(entry, "end_time", where, t)
+    if end < start:
+        raise RecordingError(f"{where}: end_time {end} is before start_time {start}.")
+    pos = entry.get("position")
+    if (
+        not isinstance(pos, list | tuple)
+        or len(pos) not in (2, 3)
+        or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) for v in pos)
+    ):
+        raise RecordingError(f"{where}: field 'position' must be [x, y] or [x, y, z] numbers, got {pos!r}.")
+    xyz = (float(pos[0]), float(pos[1]), float(pos[2]) if len(pos) == 3 else 0.0)
+    yaw_key = "yaw" if "yaw" in entry else "theta"
+    yaw = _number(entry, yaw_key, where, 0.0)
+    return t, start, end, xyz, yaw, caption.strip()
+
+
+class CaptionsRecording(Recording):
+    """Ready-captioned segments from a JSON file; :meth:`frames` yields nothing."""
+
+    format = "captions"
+
+    def __init__(self, path: str | Path) -> None:
+        path = Path(path)
+        if not path.is_file():
+            raise RecordingError(f"{path}: captions file not found.")
+        data = path.read_bytes()
+        try:
+            doc = json.loads(data)
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise RecordingError(f"{path}: not valid JSON ({err}).") from err
+        if isinstance(doc, dict) and isinstance(doc.get("segments"), list):
+            doc = doc["segments"]
+        if not isinstance(doc, list):
+            raise RecordingError(
+                f"{path}: expected a JSON list of {{caption, time, position}} entries, got {type(doc).__name__}."
+            )
+        if not doc:
+            raise RecordingError(f"{path}: the captions file has no entries.")
+        entries = [parse_entry(e, f"{path} (entry {i})") for i, e in enumerate(doc)]
+        self._entries = sorted(entries, key=lambda e: (e[0], e[1]))
+        super().__init__(path, content_id(path.stem, [data]))
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def time_span(self) -> tuple[float, float]:
+        return min(e[1] for e in self._entries), max(e[2] for e in self._entries)
+
+    def frames(self) -> Iterator[Frame]:
+        return iter(())
+
+    def segments(self, seconds: float = 3.0) -> Iterator[Segment]:
+        """One segment per entry, in time order (``seconds`` does not apply)."""
+        for i, (_t, start, end, xyz, yaw, caption) in enumerate(self._entries):
+            yield Segment(self.id, i, start, end, xyz, yaw, frames=[], caption=caption)
