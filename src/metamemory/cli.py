@@ -132,7 +132,7 @@ def cmd_build(args: argparse.Namespace) -> int:
                 "no VLM configured to caption the frames: pass --vlm (openai:gpt-4o with OPENAI_API_KEY, "
                 "ollama:qwen2.5vl:7b, vllm:MODEL --base-url URL) or --vlm sim for simulated recordings"
             )
-        vlm = resolve("vlm", settings.vlm, recordings=[recording.path], **backend_options)
+        vlm = resolve("vlm", settings.vlm, recordings={recording.id: recording.path}, **backend_options)
     log.info("building %s (%s, id %s) into %s", recording.path, recording.format, recording.id, memdir)
     with memory:
         stats = build_memory(
@@ -233,7 +233,7 @@ def open_models(memory: Any, settings: Any) -> tuple[Any, Any]:
     from .backends.registry import resolve
 
     options = settings.backend_options()
-    recordings = [Path(r["path"]) for r in memory.meta.get("recordings", {}).values() if r.get("path")]
+    recordings = {rid: Path(r["path"]) for rid, r in memory.meta.get("recordings", {}).items() if r.get("path")}
     vlm = resolve("vlm", settings.vlm, recordings=recordings, **options) if settings.vlm else None
     llm = resolve("llm", settings.llm, **options) if settings.llm else None
     return vlm, llm
