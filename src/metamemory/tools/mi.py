@@ -92,7 +92,7 @@ def rule_choice(candidates: list[dict[str, Any]], has_ends: bool, direction: str
 
     def walk(c: dict[str, Any]) -> float:
         d = c.get("distance_from_start")
-        return d if d is not None and math.isfinite(d) else 1e6 + (c.get("straight_distance") or 0.0)
+        return d if d is not None and math.isfinite(d) else 1e6 + (c.get("straight_line_from_start") or 0.0)
 
     indices = range(len(candidates))
     if has_ends:
@@ -133,7 +133,7 @@ def memory_integration(
     topo = ctx.memory.topomap()
     xy = lambda ps: [(p["x"], p["y"]) for p in ps]  # noqa: E731
     features = topo.route_features(xy(starts_p), xy(ends_p), xy(cands_p))
-    routes = topo.paths(xy(starts_p), xy(ends_p)) if ends_p else []
+    routes = [r for r in topo.paths(xy(starts_p), xy(ends_p)) if r is not None] if ends_p else []
     listed = []
     for i, (c, f) in enumerate(zip(cands_p, features, strict=True), start=1):
         listed.append(
