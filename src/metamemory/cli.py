@@ -233,7 +233,9 @@ def open_models(memory: Any, settings: Any) -> tuple[Any, Any]:
     from .backends.registry import resolve
 
     options = settings.backend_options()
-    recordings = {rid: Path(r["path"]) for rid, r in memory.meta.get("recordings", {}).items() if r.get("path")}
+    recordings = {
+        rid: Path(r["path"]) for rid, r in memory.meta.get("recordings", {}).items() if r.get("path")
+    }
     vlm = resolve("vlm", settings.vlm, recordings=recordings, **options) if settings.vlm else None
     llm = resolve("llm", settings.llm, **options) if settings.llm else None
     return vlm, llm
@@ -334,9 +336,49 @@ def cmd_route(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---- demo ----------------------------------------------------------------------------------
+
+
+def add_demo(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="the whole method offline on a simulated campus, with a report",
+        description="Generate a simulated MiniWorld campus, record a tour, build its memory with SIMULATED "
+        "perception (sim) and the bundled MiniLM embedder, answer the campus' generated questions with the "
+        "offline planner, print success within 15 m / 5 m per category and write an HTML report. "
+        "Re-running reuses the world and the memory already in --out.",
+    )
+    p.add_argument("--out", default="demo-out", help="output folder (default demo-out)")
+    p.add_argument("--size", choices=("small", "medium", "large"), default="medium", help="campus size")
+    p.add_argument("--seed", type=int, default=0, help="world and perception seed")
+    p.add_argument("--per-category", type=int, default=15, help="questions per category (default 15)")
+    p.add_argument(
+        "--drop-rate", type=float, default=0.3, help="sim captioner's object drop rate (default 0.3)"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_demo)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import format_table, run_demo
+
+    result = run_demo(
+        args.out,
+        size=args.size,
+        seed=args.seed,
+        per_category=args.per_category,
+        drop_rate=args.drop_rate,
+        progress=not args.no_progress,
+    )
+    print(format_table(result.summary))
+    print(", ".join(f"{k} {v:.0f} s" for k, v in result.timings.items()))
+    print(f"report: {result.report}")
+    return 0
+
+
 # ---- main ----------------------------------------------------------------------------------
 
-COMMANDS = [add_build, add_inspect, add_ask, add_route]
+COMMANDS = [add_build, add_inspect, add_ask, add_route, add_demo]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,170 @@
+"""``metamemory demo``: the whole method end to end on a simulated campus, offline.
+
+Generates a MiniWorld campus, records a tour, builds the memory with the simulated perception
+(``sim``: a lossy captioner and a ground-truth verifier, documented as a simulation) and the
+bundled MiniLM embedder, answers the campus' generated questions with the offline planner, and
+prints per-category success within 15 m and 5 m with the mean error. Writes an HTML report with
+the memory map and, per question, its answer, error and cognitive map.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .eval.metrics import planar_error, summarize
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class DemoResult:
+    out_dir: Path
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    summary: dict[str, dict[str, Any]] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+    report: Path | None = None
+
+
+def run_demo(
+    out_dir: str | Path = "demo-out",
+    *,
+    size: str = "medium",
+    seed: int = 0,
+    per_category: int = 15,
+    drop_rate: float = 0.3,
+    embedder_spec: str = "st:all-MiniLM-L6-v2",
+    progress: bool = True,
+) -> DemoResult:
+    """Run the demo into ``out_dir`` (reusing a world/memory already there) and return its results."""
+    from .agent.ask import answer_question
+    from .backends.registry import resolve
+    from .building.pipeline import build_memory
+    from .memory import Memory
+    from .recordings import open_recording
+    from .sim import generate_world, record_tour
+    from .sim.questions import write_questions
+    from .summary import write_trajectory_map
+
+    out = Path(out_dir)
+    result = DemoResult(out)
+    world_dir = out / f"world-{size}-{seed}"
+    t = time.perf_counter()
+    if not (world_dir / "odometry.txt").exists() or not (world_dir / "world.json").exists():
+        log.info("generating a %s campus (seed %d) and recording its tour into %s", size, seed, world_dir)
+        record_tour(generate_world(size, seed), world_dir, progress=progress)
+    result.timings["world"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    questions = json.loads(write_questions(world_dir, n_per_category=per_category, seed=seed).read_text())
+    recording = open_recording(world_dir)
+    embedder = resolve("embedder", embedder_spec)
+    vlm = resolve("vlm", "sim", recordings={recording.id: world_dir}, drop_rate=drop_rate, seed=seed)
+    memory = Memory.create(
+        out / f"memory-{size}-{seed}", embedder.name, embedder.dimension, embedder=embedder
+    )
+    with memory:
+        stats = build_memory(recording, memory, vlm, embedder, progress=progress)
+        log.info("memory: %d added, %d already stored", stats.added, stats.already_stored)
+        result.timings["build"] = time.perf_counter() - t
+
+        t = time.perf_counter()
+        maps = out / "cogmaps"
+        maps.mkdir(parents=True, exist_ok=True)
+        for q in _progress(questions, progress, "answering"):
+            answer = answer_question(memory, q["question"], vlm=vlm, planner="rules")
+            error = planar_error(answer.position, q["answer"])
+            row = {
+                "id": q["id"],
+                "category": q["category"],
+                "question": q["question"],
+                "truth": q["answer"][:2],
+                "answer": None if answer.position is None else [round(v, 2) for v in answer.position],
+                "error": error,
+                "reason": answer.reason,
+                "reasoning": answer.reasoning,
+                "evidence": [e.id for e in answer.evidence],
+                "seconds": answer.trace.get("seconds", 0.0),
+                "map": None,
+            }
+            if answer.cognitive_map is not None:
+                path = maps / f"{q['id']}.png"
+                answer.cognitive_map.save(path)
+                row["map"] = str(path.relative_to(out))
+            result.rows.append(row)
+        result.timings["answer"] = time.perf_counter() - t
+        overview = write_trajectory_map(memory, out / "memory-map.png")
+    result.summary = summarize(result.rows)
+    (out / "results.jsonl").write_text(
+        "".join(json.dumps(r, default=_json_float) + "\n" for r in result.rows)
+    )
+    result.report = write_report(result, overview)
+    return result
+
+
+def _progress(items: list[Any], enabled: bool, desc: str):
+    if not enabled:
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, unit="q", dynamic_ncols=True)
+
+
+def _json_float(v: Any) -> Any:
+    return None if isinstance(v, float) else str(v)
+
+
+def format_table(summary: dict[str, dict[str, Any]]) -> str:
+    """The per-category table: success within 15 m and 5 m, mean error."""
+    lines = ["| category | questions | success@15m | success@5m | mean error (m) |", "|---|---|---|---|---|"]
+    for cat in [c for c in ("basic", "local", "global") if c in summary] + ["all"]:
+        s = summary[cat]
+        mean = "-" if s["mean_error"] is None else f"{s['mean_error']:.1f}"
+        lines.append(
+            f"| {cat} | {s['n']} | {100 * s['success@15']:.1f}% | {100 * s['success@5']:.1f}% | {mean} |"
+        )
+    return "\n".join(lines)
+
+
+def write_report(result: DemoResult, overview: Path) -> Path:
+    """A self-contained HTML page (images referenced relative to the output folder)."""
+    out = result.out_dir
+    rows = []
+    for r in result.rows:
+        ok = r["error"] <= 15.0
+        err = "no answer" if r["answer"] is None else f"{r['error']:.1f} m"
+        img = f'<a href="{r["map"]}"><img src="{r["map"]}" width="260"></a>' if r["map"] else ""
+        rows.append(
+            f"<tr class={'ok' if ok else 'bad'}><td>{r['id']}</td><td>{r['category']}</td>"
+            f"<td>{html.escape(r['question'])}</td><td>{r['truth']}</td><td>{r['answer']}</td><td>{err}</td>"
+            f"<td>{html.escape(r['reasoning'] or r['reason'] or '')}</td><td>{img}</td></tr>"
+        )
+    table = format_table(result.summary).splitlines()
+    summary_html = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(c.strip())}</td>" for c in line.strip("|").split("|")) + "</tr>"
+        for i, line in enumerate(table)
+        if i != 1
+    )
+    timings = ", ".join(f"{k} {v:.0f} s" for k, v in result.timings.items())
+    page = f"""<!doctype html><html><head><meta charset="utf-8"><title>metamemory demo</title>
+<style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}}
+td,th{{border:1px solid #ccc;padding:4px 8px;vertical-align:top}} tr.ok td:nth-child(6){{color:#070}}
+tr.bad td:nth-child(6){{color:#a00}}</style></head><body>
+<h1>metamemory demo: simulated campus</h1>
+<p>Perception is <b>simulated</b> (<code>sim</code>: captions from ground-truth visibility with objects dropped
+by distance and size; image checks from full visibility with a small error rate). Embedder: bundled
+all-MiniLM-L6-v2. Planner: offline rules. Success = answer within 15 m (and 5 m) of the ground truth, planar.
+Timings: {timings}.</p>
+<table>{summary_html}</table>
+<h2>Memory</h2><img src="{overview.relative_to(out)}" width="600">
+<h2>Questions</h2>
+<table><tr><th>id</th><th>category</th><th>question</th><th>truth</th><th>answer</th><th>error</th>
+<th>reasoning</th><th>cognitive map</th></tr>{"".join(rows)}</table></body></html>"""
+    path = out / "report.html"
+    path.write_text(page, encoding="utf-8")
+    return path

@@ -1,0 +1,70 @@
+"""What an evaluation is made of: cases (a question with its ground truth) and answerers (methods).
+
+Every method — Meta-Memory, its ablations, and the baselines — implements :class:`Answerer`, and
+is given the same memory (same captions, same embedder, same store), so results are comparable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+if TYPE_CHECKING:
+    from ..backends.base import LLM, VLM
+    from ..memory import Memory
+    from ..types import Answer
+
+
+@dataclass
+class Case:
+    """One question with its ground truth.
+
+    ``time_window`` (unix s) restricts which memories the question may see (NaVQA);
+    ``at`` is the asker's position when the dataset states one outside the question text.
+    """
+
+    id: str
+    category: str
+    question: str
+    truth: tuple[float, float]
+    dataset: str = ""
+    sequence: str = ""
+    time_window: tuple[float, float] | None = None
+    at: tuple[float, float] | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["truth"] = list(self.truth)
+        return data
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Case:
+        data = dict(data)
+        data["truth"] = tuple(data["truth"][:2])
+        if data.get("time_window") is not None:
+            data["time_window"] = tuple(data["time_window"])
+        if data.get("at") is not None:
+            data["at"] = tuple(data["at"][:2])
+        return cls(**data)
+
+
+@dataclass
+class MethodConfig:
+    """The models a method may use. ``llm`` None means the method's offline planner variant."""
+
+    vlm: VLM | None = None
+    llm: LLM | None = None
+    seed: int = 0
+    k: int = 8
+
+
+@runtime_checkable
+class Answerer(Protocol):
+    """A method under evaluation."""
+
+    name: str
+
+    def answer(self, case: Case, memory: Memory) -> Answer:
+        """Answer ``case.question`` over ``memory`` (respecting ``case.time_window``)."""
+        ...

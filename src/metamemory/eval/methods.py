@@ -1,0 +1,79 @@
+"""The methods compared by ``metamemory eval``: Meta-Memory, its ablations, and the baselines.
+
+- ``meta-memory``: SSR + SRR + MI with image verification (the full method);
+- ``no-images``: verification from captions only, as if no raw images were stored;
+- ``no-srr`` / ``no-mi``: the agent or planner without that tool;
+- ``remembr`` / ``embodied-rag``: the baselines (see their modules).
+
+Each runs with the LLM agent when ``MethodConfig.llm`` is set, else with its offline planner.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from ..errors import MetamemoryError
+from .base import Answerer, Case, MethodConfig
+
+if TYPE_CHECKING:
+    from ..memory import Memory
+    from ..types import Answer
+
+
+@dataclass
+class MetaMemoryAnswerer:
+    """Meta-Memory, or one of its ablations (``use_images`` / ``tools``)."""
+
+    config: MethodConfig
+    name: str = "meta-memory"
+    use_images: bool = True
+    tools: tuple[str, ...] = ("ssr", "srr", "mi")
+
+    def answer(self, case: Case, memory: Memory) -> Answer:
+        from ..agent.ask import answer_question
+
+        return answer_question(
+            memory,
+            case.question,
+            llm=self.config.llm,
+            vlm=self.config.vlm,
+            at=case.at,
+            planner="llm" if self.config.llm is not None else "rules",
+            use_images=self.use_images,
+            tools=self.tools,
+            time_window=case.time_window,
+        )
+
+
+def _remembr(config: MethodConfig) -> Answerer:
+    from .remembr import RemembrAnswerer
+
+    return RemembrAnswerer(config)
+
+
+def _embodied_rag(config: MethodConfig) -> Answerer:
+    from .embodied_rag import EmbodiedRagAnswerer
+
+    return EmbodiedRagAnswerer(config)
+
+
+METHODS: dict[str, Callable[[MethodConfig], Answerer]] = {
+    "meta-memory": lambda c: MetaMemoryAnswerer(c),
+    "no-images": lambda c: MetaMemoryAnswerer(c, name="no-images", use_images=False),
+    "no-srr": lambda c: MetaMemoryAnswerer(c, name="no-srr", tools=("ssr", "mi")),
+    "no-mi": lambda c: MetaMemoryAnswerer(c, name="no-mi", tools=("ssr", "srr")),
+    "remembr": _remembr,
+    "embodied-rag": _embodied_rag,
+}
+ABLATIONS = ("meta-memory", "no-images", "no-srr", "no-mi")
+BASELINES = ("meta-memory", "remembr", "embodied-rag")
+
+
+def make_method(name: str, config: MethodConfig) -> Answerer:
+    try:
+        factory = METHODS[name]
+    except KeyError:
+        raise MetamemoryError(f"unknown method {name!r}; choose from {', '.join(METHODS)}") from None
+    return factory(config)

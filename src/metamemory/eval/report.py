@@ -1,0 +1,174 @@
+"""The Markdown report: the paper's table shapes, mean ± std over seeds, a success-vs-threshold plot.
+
+Success rates are computed per seed and then averaged; "average" is the mean of the category
+success rates (as in the paper's ablation table).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .metrics import error_stats, success_rate
+from .runner import row_error
+
+CATEGORIES = ("basic", "local", "global")
+CURVE_THRESHOLDS = tuple(float(t) for t in range(0, 51))
+
+
+def _seed_rates(rows: Iterable[dict[str, Any]], key, threshold: float) -> dict[Any, list[float]]:
+    """{group: [success rate of seed 0, seed 1, ...]} for rows grouped by ``key(row)``."""
+    groups: dict[Any, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        groups[key(r)][int(r["seed"])].append(row_error(r))
+    return {
+        g: [success_rate(errs, threshold) for _, errs in sorted(by_seed.items())]
+        for g, by_seed in groups.items()
+    }
+
+
+def _fmt(values: Sequence[float] | None) -> str:
+    if not values:
+        return "-"
+    v = 100 * np.asarray(values)
+    return f"{v.mean():.1f} ± {v.std():.1f}" if len(v) > 1 else f"{v.mean():.1f}"
+
+
+def _category_average(rates: dict[Any, list[float]], method: str, categories: Sequence[str]) -> list[float]:
+    """Per seed, the mean over categories of that seed's success rate."""
+    per_cat = [rates[(method, c)] for c in categories if (method, c) in rates]
+    if not per_cat:
+        return []
+    n = min(len(p) for p in per_cat)
+    return [float(np.mean([p[i] for p in per_cat])) for i in range(n)]
+
+
+def methods_table(rows: list[dict[str, Any]], methods: Sequence[str], threshold: float = 15.0) -> str:
+    """Methods x category success rate (%), mean ± std over seeds, with the category average."""
+    cats = [c for c in CATEGORIES if any(r["category"] == c for r in rows)] or sorted(
+        {r["category"] for r in rows}
+    )
+    rates = _seed_rates(rows, lambda r: (r["method"], r["category"]), threshold)
+    lines = [f"| method | {' | '.join(cats)} | average |", "|---" * (len(cats) + 2) + "|"]
+    for m in methods:
+        cells = [_fmt(rates.get((m, c))) for c in cats]
+        lines.append(f"| {m} | {' | '.join(cells)} | {_fmt(_category_average(rates, m, cats))} |")
+    return "\n".join(lines)
+
+
+def sequences_table(rows: list[dict[str, Any]], methods: Sequence[str], threshold: float = 15.0) -> str:
+    """Methods x world/sequence success rate (%), all categories, with the average over sequences."""
+    seqs = sorted({r["sequence"] for r in rows})
+    rates = _seed_rates(rows, lambda r: (r["method"], r["sequence"]), threshold)
+    lines = [f"| method | {' | '.join(seqs)} | average |", "|---" * (len(seqs) + 2) + "|"]
+    for m in methods:
+        cells = [_fmt(rates.get((m, s))) for s in seqs]
+        lines.append(f"| {m} | {' | '.join(cells)} | {_fmt(_category_average(rates, m, seqs))} |")
+    return "\n".join(lines)
+
+
+def errors_table(rows: list[dict[str, Any]], methods: Sequence[str]) -> str:
+    """Per method: success within 5 m, mean and median planar error, answered fraction, cost."""
+    lines = [
+        "| method | success@5m | mean error (m) | median error (m) | answered | model calls / q | seconds / q |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    rates5 = _seed_rates(rows, lambda r: r["method"], 5.0)
+    for m in methods:
+        mine = [r for r in rows if r["method"] == m]
+        if not mine:
+            continue
+        stats = error_stats(row_error(r) for r in mine)
+        mean = "-" if stats["mean_error"] is None else f"{stats['mean_error']:.1f}"
+        median = "-" if stats["median_error"] is None else f"{stats['median_error']:.1f}"
+        calls = np.mean([r.get("model_calls", 0) for r in mine])
+        secs = np.mean([r.get("seconds", 0.0) for r in mine])
+        lines.append(
+            f"| {m} | {_fmt(rates5.get(m))} | {mean} | {median} | {stats['answered']}/{stats['n']} "
+            f"| {calls:.1f} | {secs:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def sweep_table(sweep_rows: list[dict[str, Any]], methods: Sequence[str], threshold: float = 15.0) -> str:
+    """Drop rate x method success rate (%): how each method depends on what captions miss."""
+    rates_by = sorted({float(r["drop_rate"]) for r in sweep_rows})
+    rates = _seed_rates(sweep_rows, lambda r: (r["method"], float(r["drop_rate"])), threshold)
+    lines = [f"| caption drop rate | {' | '.join(methods)} |", "|---" * (len(methods) + 1) + "|"]
+    for d in rates_by:
+        lines.append(f"| {d:g} | {' | '.join(_fmt(rates.get((m, d))) for m in methods)} |")
+    return "\n".join(lines)
+
+
+def plot_success_curve(rows: list[dict[str, Any]], methods: Sequence[str], path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+    for m in methods:
+        errs = [row_error(r) for r in rows if r["method"] == m]
+        if errs:
+            ax.plot(CURVE_THRESHOLDS, [100 * success_rate(errs, t) for t in CURVE_THRESHOLDS], label=m)
+    ax.axvline(15, color="0.6", linestyle="--", linewidth=0.8)
+    ax.set_xlabel("success threshold (m, planar)")
+    ax.set_ylabel("success rate (%)")
+    ax.set_ylim(0, 100)
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def write_report(
+    rows: list[dict[str, Any]],
+    out_dir: Path,
+    *,
+    methods: Sequence[str],
+    command: str = "",
+    seconds: float | None = None,
+    sweep_rows: list[dict[str, Any]] | None = None,
+    notes: str = "",
+) -> Path:
+    """Write ``report.md`` (and ``success_curve.png``) into ``out_dir``."""
+    methods = [m for m in methods if any(r["method"] == m for r in rows)]
+    plot = plot_success_curve(rows, methods, out_dir / "success_curve.png")
+    ablations = [m for m in ("meta-memory", "no-images", "no-srr", "no-mi") if m in methods]
+    n_q = len({(r["dataset"], r["sequence"], r["id"]) for r in rows})
+    seeds = sorted({int(r["seed"]) for r in rows})
+    parts = [
+        "# metamemory evaluation",
+        "",
+        f"{n_q} questions, {len(seeds)} seed(s) {seeds}, methods: {', '.join(methods)}.",
+        "Success = planar answer within 15 m of the ground truth; mean ± std over seeds.",
+    ]
+    if command:
+        parts += ["", "Reproduce with:", "", "```", command, "```"]
+    if seconds is not None:
+        parts += ["", f"Wall time: {seconds / 60:.1f} min on this machine."]
+    if notes:
+        parts += ["", notes]
+    parts += ["", "## Success rate (%) within 15 m, by category", "", methods_table(rows, methods)]
+    parts += ["", "## Success rate (%) within 15 m, by world / sequence", "", sequences_table(rows, methods)]
+    if len(ablations) > 1:
+        parts += ["", "## Ablations: success rate (%) within 15 m", "", methods_table(rows, ablations)]
+    parts += ["", "## Errors and cost", "", errors_table(rows, methods)]
+    parts += ["", "## Success vs threshold", "", f"![success vs threshold]({plot.name})"]
+    if sweep_rows:
+        sweep_methods = [m for m in methods if any(r["method"] == m for r in sweep_rows)]
+        parts += [
+            "",
+            "## Caption drop-rate sweep (sim captioner): success rate (%) within 15 m",
+            "",
+            sweep_table(sweep_rows, sweep_methods),
+        ]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(parts) + "\n", encoding="utf-8")
+    return path

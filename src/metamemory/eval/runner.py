@@ -1,0 +1,157 @@
+"""Run methods over cases and write one JSON line per (method, seed, question).
+
+A run is resumable: rows already in ``results.jsonl`` (same method, seed, dataset, sequence and id)
+are kept and not recomputed, so a long evaluation can be interrupted and restarted.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from .base import Case, MethodConfig
+from .methods import make_method
+from .metrics import planar_error
+
+if TYPE_CHECKING:
+    from ..backends.base import LLM, VLM
+    from ..memory import Memory
+
+log = logging.getLogger(__name__)
+
+RESULTS_FILE = "results.jsonl"
+
+#: builds the models for one seed over one memory: returns (vlm, llm)
+ModelFactory = Callable[[int, "Memory"], tuple["VLM | None", "LLM | None"]]
+
+
+@dataclass
+class Suite:
+    """Cases that share one memory (one world / sequence)."""
+
+    name: str
+    cases: list[Case]
+    memory_dir: Path
+
+
+def row_key(row: dict[str, Any]) -> tuple[str, int, str, str, str]:
+    return (row["method"], int(row["seed"]), row["dataset"], row["sequence"], row["id"])
+
+
+def load_rows(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    rows = []
+    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            log.warning("%s:%d is not valid JSON (an interrupted write?); it will be recomputed", path, n)
+    return rows
+
+
+def run_eval(
+    suites: Iterable[Suite],
+    methods: list[str],
+    seeds: list[int],
+    out_dir: Path,
+    models: ModelFactory,
+    *,
+    progress: bool = True,
+    results_file: str = RESULTS_FILE,
+) -> list[dict[str, Any]]:
+    """Answer every case with every method and seed; return all rows (old and new)."""
+    from ..memory import Memory
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / results_file
+    rows = load_rows(path)
+    done = {row_key(r) for r in rows}
+    suites = list(suites)
+    total = sum(len(s.cases) for s in suites) * len(methods) * len(seeds)
+    bar = _bar(total, progress)
+    bar.update(len(done))
+    with path.open("a", encoding="utf-8") as out:
+        for suite in suites:
+            with Memory.open(suite.memory_dir) as memory:
+                for seed in seeds:
+                    vlm, llm = models(seed, memory)
+                    for name in methods:
+                        method = make_method(name, MethodConfig(vlm=vlm, llm=llm, seed=seed))
+                        for case in suite.cases:
+                            key = (name, seed, case.dataset, case.sequence or suite.name, case.id)
+                            if key in done:
+                                continue
+                            row = answer_row(method, case, memory, seed, suite.name)
+                            out.write(json.dumps(row, default=_jsonable) + "\n")
+                            out.flush()
+                            rows.append(row)
+                            done.add(key)
+                            bar.update(1)
+    bar.close()
+    return rows
+
+
+def answer_row(method: Any, case: Case, memory: Memory, seed: int, suite_name: str) -> dict[str, Any]:
+    t = time.perf_counter()
+    answer = method.answer(case, memory)
+    seconds = time.perf_counter() - t
+    error = planar_error(answer.position, case.truth)
+    totals = answer.trace.get("totals", {})
+    return {
+        "method": method.name,
+        "seed": seed,
+        "dataset": case.dataset,
+        "sequence": case.sequence or suite_name,
+        "id": case.id,
+        "category": case.category,
+        "question": case.question,
+        "truth": list(case.truth),
+        "answer": None if answer.position is None else [float(answer.position[0]), float(answer.position[1])],
+        "error": None if math.isinf(error) else error,
+        "success@15": error <= 15.0,
+        "success@5": error <= 5.0,
+        "reason": answer.reason,
+        "evidence": [e.id for e in answer.evidence],
+        "model_calls": totals.get("model_calls", 0),
+        "tokens": totals.get("prompt_tokens", 0) + totals.get("completion_tokens", 0),
+        "seconds": round(seconds, 4),
+        "trace": answer.trace,
+    }
+
+
+def row_error(row: dict[str, Any]) -> float:
+    """A row's error, ``inf`` for an unanswered question."""
+    return math.inf if row.get("error") is None else float(row["error"])
+
+
+def _jsonable(value: Any) -> Any:
+    if hasattr(value, "item"):
+        return value.item()
+    if isinstance(value, tuple | set):
+        return list(value)
+    return str(value)
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _bar(total: int, enabled: bool) -> Any:
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="q", desc="evaluating", dynamic_ncols=True)
