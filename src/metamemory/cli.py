@@ -378,7 +378,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 # ---- main ----------------------------------------------------------------------------------
 
-COMMANDS = [add_build, add_inspect, add_ask, add_route, add_demo]
+def add_sim(sub: argparse._SubParsersAction) -> None:
+    from .sim import cli as sim_cli
+
+    sim_cli.add_parser(sub)
+
+
+COMMANDS = [add_build, add_inspect, add_ask, add_route, add_sim, add_demo]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,1 +1,39 @@
-"""sim"""
+"""The simulated campus: seeded MiniWorld worlds, a filmed tour and a semantic sensor.
+
+::
+
+    from metamemory.sim import generate_world, record_tour
+    world = generate_world("medium", seed=7)     # rooms, doors, signs, objects, tour path
+    record_tour(world, "campus")                 # campus/camera/*.png, odometry.txt,
+                                                 # world.json, visibility.jsonl
+
+Nothing here imports MiniWorld until a frame is rendered (:mod:`metamemory.sim.render`).
+"""
+
+from __future__ import annotations
+
+from ._mw import SimError
+from .catalog import KINDS, RENDERED_AS
+from .layout import SIZES
+from .record import BASE_TIME, TourStats, film_tour, record_tour, tour_trajectory
+from .sensor import Camera, Sensor, Sighting
+from .world import SimObject, World, generate_world, load_world
+
+__all__ = [
+    "BASE_TIME",
+    "KINDS",
+    "RENDERED_AS",
+    "SIZES",
+    "Camera",
+    "Sensor",
+    "Sighting",
+    "SimError",
+    "SimObject",
+    "TourStats",
+    "World",
+    "film_tour",
+    "generate_world",
+    "load_world",
+    "record_tour",
+    "tour_trajectory",
+]

@@ -1,0 +1,84 @@
+"""``metamemory sim world``: generate a campus and film its tour into a recording folder."""
+
+from __future__ import annotations
+
+import argparse
+
+from .layout import SIZES
+
+_DESCRIPTION = """\
+Generate a seeded MiniWorld campus (named buildings and rooms, signs, streets, furnished with
+31 kinds of objects) and film a walk through every room at about 1 m/s. Writes, into --out:
+
+  camera/<timestamp>.png   frames (headless CPU rendering)
+  odometry.txt             timestamp x y z qx qy qz qw per frame (recording frame: x east, y north)
+  world.json               rooms, doors, objects and signs (the ground truth)
+  visibility.jsonl         per frame: the room, the objects truly in view (with distance) and signs
+
+The folder is a recording `metamemory build` reads; the same --size and --seed give the same files.
+"""
+
+_EPILOG = """\
+sizes:
+  small    4 blocks, ~14 rooms, ~40 m across; a tour of ~500 frames (tests)
+  medium   10 blocks, ~40 rooms, 160 m across; ~2400 frames, about a minute to render (the demo)
+  large    18 blocks on two streets, ~80 rooms, ~200 m across; ~4900 frames (benchmarks)
+
+examples:
+  metamemory sim world --size medium --seed 7 --out campus
+  metamemory build campus --memory mem --vlm sim
+"""
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``sim`` (with its subcommand ``world``) on the CLI's subparsers."""
+    sim = subparsers.add_parser("sim", help="simulated campus: generate a world and film its tour")
+    sub = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
+    p = sub.add_parser(
+        "world",
+        help="generate a campus and record a tour of it",
+        description=_DESCRIPTION,
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--size", choices=sorted(SIZES), default="medium", help="world size (default: medium)")
+    p.add_argument("--seed", type=int, default=0, help="random seed; same seed, same world (default: 0)")
+    p.add_argument("--out", required=True, help="folder to write the recording into")
+    p.add_argument("--fps", type=float, default=2.0, help="frames per second of the recording (default: 2)")
+    p.add_argument("--width", type=int, default=320, help="frame width in pixels (default: 320)")
+    p.add_argument("--height", type=int, default=240, help="frame height in pixels (default: 240)")
+    p.add_argument(
+        "--frames", type=int, default=None, help="stop after this many frames (default: whole tour)"
+    )
+    p.add_argument("--force", action="store_true", help="replace a recording already in --out")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Generate the world and film it; prints what was written. Returns the exit status."""
+    from .record import film_tour
+    from .world import generate_world
+
+    world = generate_world(args.size, args.seed)
+    stats = film_tour(
+        world,
+        args.out,
+        fps=args.fps,
+        width=args.width,
+        height=args.height,
+        progress=not args.no_progress,
+        max_frames=args.frames,
+        overwrite=args.force,
+    )
+    x0, y0, x1, y1 = world.extent
+    print(
+        f"{args.out}: {args.size} campus (seed {args.seed}), {len(world.rooms)} rooms, "
+        f"{len(world.objects)} objects, {len(world.signs)} signs, {x1 - x0:.0f} x {y1 - y0:.0f} m"
+    )
+    print(
+        f"tour: {stats.length_m:.0f} m in {stats.duration_s:.0f} s, {stats.frames} frames at {args.fps:g} fps, "
+        f"rendered in {stats.render_s:.1f} s ({stats.ms_per_frame:.1f} ms/frame)"
+    )
+    return 0

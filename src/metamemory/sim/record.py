@@ -1,0 +1,158 @@
+"""Film the tour of a world into a recording folder that :func:`metamemory.recordings.open_recording` reads.
+
+::
+
+    DIR/camera/<timestamp>.png   one frame per 1/fps seconds, named with 6 decimals
+    DIR/odometry.txt             timestamp x y z qx qy qz qw   (camera pose; yaw about +z)
+    DIR/world.json               the world (see metamemory.sim.world)
+    DIR/visibility.jsonl         what each frame truly shows (see metamemory.sim.sensor)
+
+Timestamps start at ``BASE_TIME + seed`` so a recording is reproducible byte for byte.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from ._mw import SimError
+from .sensor import Camera, Sensor
+from .tour import Trajectory, time_route
+from .world import CAMERA_HEIGHT, World
+
+BASE_TIME = 1_700_000_000.0
+
+
+@dataclass
+class TourStats:
+    frames: int
+    duration_s: float
+    length_m: float
+    render_s: float
+
+    @property
+    def ms_per_frame(self) -> float:
+        return 1000.0 * self.render_s / max(1, self.frames)
+
+
+def tour_trajectory(world: World, fps: float = 2.0) -> Trajectory:
+    """The timed camera poses of the world's tour at ``fps`` frames per second."""
+    if not fps > 0:
+        raise SimError(f"fps must be positive, got {fps}.")
+    return time_route(world.path, fps, look_around=True)
+
+
+def odometry_line(t: float, x: float, y: float, yaw: float, z: float = CAMERA_HEIGHT) -> str:
+    """``timestamp x y z qx qy qz qw`` with the yaw as a rotation about +z."""
+    return f"{t:.6f} {x:.4f} {y:.4f} {z:.4f} 0 0 {math.sin(yaw / 2):.6f} {math.cos(yaw / 2):.6f}"
+
+
+def record_tour(
+    world: World,
+    out_dir: str | Path,
+    fps: float = 2.0,
+    width: int = 320,
+    height: int = 240,
+    progress: bool = True,
+    max_frames: int | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Render the tour of ``world`` into ``out_dir`` (frames, odometry, world.json, visibility.jsonl).
+
+    ``max_frames`` keeps only the first frames (for quick tests). An existing recording in
+    ``out_dir`` is an error unless ``overwrite``. Returns ``out_dir``.
+    """
+    film_tour(world, out_dir, fps, width, height, progress, max_frames, overwrite)
+    return Path(out_dir)
+
+
+def film_tour(
+    world: World,
+    out_dir: str | Path,
+    fps: float = 2.0,
+    width: int = 320,
+    height: int = 240,
+    progress: bool = True,
+    max_frames: int | None = None,
+    overwrite: bool = False,
+) -> TourStats:
+    """:func:`record_tour`, returning the frame count, tour duration and length, and render time."""
+    if width < 16 or height < 16:
+        raise SimError(f"frame size {width}x{height} is too small; use at least 16x16 pixels.")
+    out = Path(out_dir)
+    camera_dir = out / "camera"
+    if camera_dir.exists() and any(camera_dir.iterdir()):
+        # world.json is written last: without it the folder holds an interrupted recording
+        if (out / "world.json").exists() and not overwrite:
+            raise SimError(
+                f"{out}: already holds a recording; choose another --out or pass --force to replace it."
+            )
+        for f in camera_dir.glob("*.png"):
+            f.unlink()
+    for name in ("world.json", "odometry.txt", "visibility.jsonl"):
+        (out / name).unlink(missing_ok=True)
+    camera_dir.mkdir(parents=True, exist_ok=True)
+
+    traj = tour_trajectory(world, fps)
+    n = len(traj) if max_frames is None else min(len(traj), int(max_frames))
+    if n < 1:
+        raise SimError(f"max_frames must be at least 1, got {max_frames}.")
+    t0 = BASE_TIME + world.seed
+    stamps = [t0 + float(traj.t[i]) for i in range(n)]
+    sensor = Sensor(world, Camera(width=width, height=height))
+
+    data = world.to_json()
+    data["recording"] = {
+        "fps": fps,
+        "width": width,
+        "height": height,
+        "frames": n,
+        "start_time": t0,
+        "duration_s": round(float(traj.t[n - 1]) if n else 0.0, 3),
+        "tour_length_m": round(traj.length, 2),
+        "hfov_deg": round(sensor.camera.hfov_deg, 3),
+    }
+
+    from .render import Renderer
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, unit="frame", desc="rendering tour")
+    start = time.perf_counter()
+    with (
+        Renderer(world, width, height) as renderer,
+        ThreadPoolExecutor(max_workers=1) as pool,
+        (out / "visibility.jsonl").open("w") as vis,
+    ):
+        pending = []
+        for i in range(n):
+            img = renderer.render(traj.x[i], traj.y[i], traj.yaw[i])
+            # PNG encoding releases the GIL: overlap it with the next render
+            pending.append(pool.submit(_save_png, img, camera_dir / f"{stamps[i]:.6f}.png"))
+            vis.write(json.dumps(sensor.frame(stamps[i], traj.x[i], traj.y[i], traj.yaw[i])) + "\n")
+            if len(pending) > 8:
+                pending.pop(0).result()
+            if bar is not None:
+                bar.update(1)
+        for f in pending:
+            f.result()
+    elapsed = time.perf_counter() - start
+    if bar is not None:
+        bar.close()
+    (out / "odometry.txt").write_text(
+        "".join(odometry_line(stamps[i], traj.x[i], traj.y[i], traj.yaw[i]) + "\n" for i in range(n))
+    )
+    (out / "world.json").write_text(json.dumps(data, indent=1) + "\n")
+    return TourStats(n, float(traj.t[n - 1]) if n else 0.0, traj.length, elapsed)
+
+
+def _save_png(img, path: Path) -> None:
+    from PIL import Image
+
+    Image.fromarray(img).save(path, compress_level=1)

@@ -1,0 +1,43 @@
+"""Render frames of a :class:`~metamemory.sim.world.World` with MiniWorld (headless, on the CPU)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ._mw import SimError, miniworld
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from .world import World
+
+
+class Renderer:
+    """An off-screen camera in the campus. One at a time per process (MiniWorld shares GL state).
+
+    Use as a context manager, or call :meth:`close`.
+    """
+
+    def __init__(self, world: World, width: int = 320, height: int = 240) -> None:
+        if width < 16 or height < 16:
+            raise SimError(f"frame size {width}x{height} is too small; use at least 16x16 pixels.")
+        miniworld()  # headless pyglet, and a clear error if MiniWorld is missing
+        from ._scene import CampusEnv
+
+        self.width, self.height = int(width), int(height)
+        self._env = CampusEnv(world, self.width, self.height)
+
+    def render(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """The RGB frame (height, width, 3), uint8, from (x, y) facing ``yaw`` (recording frame)."""
+        return self._env.render_pose(x, y, yaw).copy()
+
+    def close(self) -> None:
+        if self._env is not None:
+            self._env.close()
+            self._env = None
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,282 @@
+"""A seeded campus: floor plan, tour path and furnished rooms; saved as ``world.json``.
+
+``world.json`` (recording frame: metres, x east, y north, yaw CCW from +x)::
+
+    {"version": 1, "seed": 7, "size": "medium",
+     "extent": [x0, y0, x1, y1],
+     "camera": {"height": 1.5, "pitch_deg": -5, "vfov_deg": 60, "range_m": 12, "sign_range_m": 10},
+     "rooms":   [{"name", "type", "building", "outdoor", "polygon": [[x, y], ...]}],
+     "doors":   [{"rooms": [a, b], "x", "y", "width"}],
+     "objects": [{"id", "kind", "color", "x", "y", "room", "size", "height", "yaw", "text"?}],
+     "signs":   [{"text", "x", "y", "room", "labels", "facing"}]}
+
+``text`` is set only for objects that carry lettering (a car's licence plate). ``size`` is the
+object's rough size in metres; ``height`` its top above the floor; ``room`` the room it stands in;
+a sign's ``room`` is the room it is read from and ``labels`` the room or building it names.
+:func:`metamemory.sim.record_tour` adds ``"recording": {"fps", "width", "height", "frames",
+"start_time", "duration_s", "tour_length_m", "hfov_deg"}``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import string
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._mw import SimError
+from .catalog import CONTENTS, KINDS, Kind
+from .geometry import point_segment_distance, polyline_segments, wall_array
+from .layout import SIZES, Layout, Portal, Room, Sign, build_layout
+from .tour import plan_route, smooth_route
+
+FORMAT_VERSION = 1
+CAMERA_HEIGHT = 1.5
+CAMERA_PITCH_DEG = -5.0
+VFOV_DEG = 60.0
+VIEW_RANGE = 12.0
+SIGN_RANGE = 10.0
+
+
+@dataclass
+class SimObject:
+    id: str
+    kind: str
+    color: str
+    x: float
+    y: float
+    room: str
+    size: float
+    height: float
+    yaw: float
+    radius: float
+    text: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        d = {
+            "id": self.id,
+            "kind": self.kind,
+            "color": self.color,
+            "x": round(self.x, 3),
+            "y": round(self.y, 3),
+            "room": self.room,
+            "size": self.size,
+            "height": self.height,
+            "yaw": round(self.yaw, 4),
+        }
+        if self.text:
+            d["text"] = self.text
+        return d
+
+
+@dataclass
+class World:
+    """A campus: ``layout`` (rooms, doors, signs), ``objects``, the smoothed tour ``path`` and walls."""
+
+    seed: int
+    size: str
+    layout: Layout
+    objects: list[SimObject] = field(default_factory=list)
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    walls: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 2)))
+
+    @property
+    def rooms(self) -> list[Room]:
+        return self.layout.rooms
+
+    @property
+    def signs(self) -> list[Sign]:
+        return self.layout.signs
+
+    @property
+    def portals(self) -> list[Portal]:
+        return self.layout.portals
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        xs = [v for r in self.rooms for v in (r.rect[0], r.rect[2])]
+        ys = [v for r in self.rooms for v in (r.rect[1], r.rect[3])]
+        return (min(xs), min(ys), max(xs), max(ys))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "version": FORMAT_VERSION,
+            "seed": self.seed,
+            "size": self.size,
+            "extent": list(self.extent),
+            "camera": {
+                "height": CAMERA_HEIGHT,
+                "pitch_deg": CAMERA_PITCH_DEG,
+                "vfov_deg": VFOV_DEG,
+                "range_m": VIEW_RANGE,
+                "sign_range_m": SIGN_RANGE,
+            },
+            "rooms": [
+                {
+                    "name": r.name,
+                    "type": r.type,
+                    "building": r.building,
+                    "outdoor": r.outdoor,
+                    "polygon": [list(p) for p in r.polygon],
+                }
+                for r in self.rooms
+            ],
+            "doors": [
+                {"rooms": [p.a, p.b], "x": p.center[0], "y": p.center[1], "width": round(p.width, 3)}
+                for p in self.portals
+            ],
+            "objects": [o.to_json() for o in self.objects],
+            "signs": [
+                {
+                    "text": s.text,
+                    "x": round(s.x, 3),
+                    "y": round(s.y, 3),
+                    "room": s.room,
+                    "labels": s.labels,
+                    "facing": round(s.facing, 4),
+                }
+                for s in self.signs
+            ],
+        }
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.write_text(json.dumps(self.to_json(), indent=1) + "\n")
+        return path
+
+
+def generate_world(size: str = "small", seed: int = 0) -> World:
+    """Build the campus of ``size`` ("small", "medium", "large") for ``seed``: same inputs, same world."""
+    if size not in SIZES:
+        raise SimError(f"unknown world size {size!r}; choose one of {', '.join(SIZES)}.")
+    seed = int(seed)
+    if not 0 <= seed < 2**32:
+        raise SimError(f"seed must be between 0 and {2**32 - 1}, got {seed}.")
+    layout = build_layout(size, seed)
+    walls = wall_array(layout)
+    path = smooth_route(plan_route(layout))
+    world = World(seed, size, layout, [], path, walls)
+    _furnish(world, np.random.default_rng([seed, 1]))
+    return world
+
+
+def load_world(path: str | Path) -> dict[str, Any]:
+    """Read a ``world.json`` (as a dict), checking its version and the keys readers rely on."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise SimError(f"{path}: no such file; generate one with `metamemory sim world --out DIR`.") from None
+    except (OSError, json.JSONDecodeError) as err:
+        raise SimError(f"{path}: not a readable world.json ({err}).") from err
+    if not isinstance(data, dict) or data.get("version") != FORMAT_VERSION:
+        raise SimError(
+            f"{path}: unknown world.json version {data.get('version') if isinstance(data, dict) else None!r} "
+            f"(this metamemory reads version {FORMAT_VERSION}); regenerate it with `metamemory sim world`."
+        )
+    missing = [k for k in ("seed", "size", "rooms", "objects", "signs") if k not in data]
+    if missing:
+        raise SimError(
+            f"{path}: world.json lacks {', '.join(missing)}; regenerate it with `metamemory sim world`."
+        )
+    return data
+
+
+# --- furnishing -----------------------------------------------------------------------------------
+
+
+class _Placer:
+    def __init__(self, world: World, rng: np.random.Generator) -> None:
+        self.world = world
+        self.rng = rng
+        self.path_segs = polyline_segments(world.path) if len(world.path) > 1 else np.zeros((0, 2, 2))
+        self.doors = np.asarray([p.center for p in world.portals], dtype=np.float64).reshape(-1, 2)
+        self.placed: list[SimObject] = []
+        self.counts: dict[str, int] = {}
+
+    def free(self, x: float, y: float, r: float, room: Room) -> bool:
+        p = np.array([[x, y]])
+        if not room.contains(x, y, margin=0.1):
+            return False
+        if len(self.doors) and np.min(np.linalg.norm(self.doors - p, axis=1)) < r + 1.0:
+            return False
+        if point_segment_distance(p, self.path_segs)[0] < r + 0.6:
+            return False
+        return all(math.hypot(o.x - x, o.y - y) >= r + o.radius + 0.25 for o in self.placed)
+
+    def place(self, kind: Kind, room: Room, tries: int = 80) -> SimObject | None:
+        r = kind.radius
+        x0, y0, x1, y1 = room.rect
+        for _ in range(tries):
+            if kind.against_wall:
+                inset = 0.5 * r + 0.1
+                side = int(self.rng.integers(4))
+                if side in (0, 2):  # south / north wall
+                    if x1 - x0 < 2 * r + 0.6:
+                        continue
+                    x = float(self.rng.uniform(x0 + r + 0.3, x1 - r - 0.3))
+                    y, yaw = (y0 + inset, math.pi / 2) if side == 0 else (y1 - inset, -math.pi / 2)
+                else:  # east / west wall
+                    if y1 - y0 < 2 * r + 0.6:
+                        continue
+                    y = float(self.rng.uniform(y0 + r + 0.3, y1 - r - 0.3))
+                    x, yaw = (x1 - inset, math.pi) if side == 1 else (x0 + inset, 0.0)
+                # a wall must be behind it (not a wide opening)
+                if point_segment_distance(np.array([[x, y]]), self.world.walls)[0] > inset + 0.05:
+                    continue
+            else:
+                if x1 - x0 < 2 * r + 0.4 or y1 - y0 < 2 * r + 0.4:
+                    return None
+                x = float(self.rng.uniform(x0 + r + 0.2, x1 - r - 0.2))
+                y = float(self.rng.uniform(y0 + r + 0.2, y1 - r - 0.2))
+                yaw = float(self.rng.uniform(-math.pi, math.pi))
+                if kind.name == "car":
+                    yaw = float(self.rng.integers(4)) * math.pi / 2
+            if not self.free(x, y, r, room):
+                continue
+            color = str(kind.colors[int(self.rng.integers(len(kind.colors)))])
+            n = self.counts.get(kind.slug, 0) + 1
+            self.counts[kind.slug] = n
+            text = _plate(self.rng) if kind.name == "car" else None
+            obj = SimObject(
+                f"{kind.slug}-{n:03d}",
+                kind.name,
+                color,
+                x,
+                y,
+                room.name,
+                kind.size,
+                kind.height,
+                yaw,
+                r,
+                text,
+            )
+            self.placed.append(obj)
+            return obj
+        return None
+
+
+def _plate(rng: np.random.Generator) -> str:
+    letters = string.ascii_uppercase
+    d = lambda: str(int(rng.integers(10)))  # noqa: E731
+    c = lambda: letters[int(rng.integers(26))]  # noqa: E731
+    return d() + c() + d() + d() + c()
+
+
+def _furnish(world: World, rng: np.random.Generator) -> None:
+    placer = _Placer(world, rng)
+    streets = [r for r in world.rooms if r.type == "street"]
+    bus_rooms = {streets[0].name, streets[-1].name} if streets else set()
+    for room in world.rooms:
+        wishes = list(CONTENTS.get(room.type, []))
+        if room.name in bus_rooms:
+            wishes.insert(0, ("bus stop", 1, 1))
+        for kind_name, lo, hi in wishes:
+            kind = KINDS[kind_name]
+            for _ in range(int(rng.integers(lo, hi + 1))):
+                placer.place(kind, room)
+    world.objects = placer.placed
