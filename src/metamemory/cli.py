@@ -228,15 +228,26 @@ def add_ask(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_ask)
 
 
-def open_models(memory: Any, settings: Any) -> tuple[Any, Any]:
-    """The VLM and LLM named in ``settings`` (either may be None)."""
+def open_models(memory: Any, settings: Any, seed: int | None = None) -> tuple[Any, Any]:
+    """The VLM and LLM named in ``settings`` (either may be None).
+
+    A memory built only from simulated recordings gets the simulated perception (``sim``) when no
+    VLM is named: it is the only VLM that can see a simulated world.
+    """
     from .backends.registry import resolve
+    from .eval.sweep import is_simulated
 
     options = settings.backend_options()
+    if seed is not None:
+        options["seed"] = seed
     recordings = {
         rid: Path(r["path"]) for rid, r in memory.meta.get("recordings", {}).items() if r.get("path")
     }
-    vlm = resolve("vlm", settings.vlm, recordings=recordings, **options) if settings.vlm else None
+    spec = settings.vlm
+    if spec is None and recordings and all(is_simulated(p) for p in recordings.values()):
+        log.info("simulated memory: using the simulated perception (--vlm sim)")
+        spec = "sim"
+    vlm = resolve("vlm", spec, recordings=recordings, **options) if spec else None
     llm = resolve("llm", settings.llm, **options) if settings.llm else None
     return vlm, llm
 
@@ -336,6 +347,161 @@ def cmd_route(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---- eval ----------------------------------------------------------------------------------
+
+
+def _floats(text: str) -> list[float]:
+    return [float(v) for v in text.split(",") if v.strip()]
+
+
+def add_eval(sub: argparse._SubParsersAction) -> None:
+    from .eval.methods import METHODS
+
+    p = sub.add_parser(
+        "eval",
+        help="compare Meta-Memory, its ablations and the baselines on a question set",
+        description="Answer a dataset's questions with each method over the same memory and write per-question "
+        "JSONL, a Markdown report with the paper's tables and a success-vs-threshold plot. Resumable: rows "
+        "already in OUT/results.jsonl are kept. Datasets: a simulated questions.json (or its world folder), "
+        "the SpaceLocQA layout, NaVQA human_qa.json.",
+        epilog="examples:\n"
+        "  metamemory eval --dataset campus/questions.json --memory mem --methods meta-memory,remembr --out res\n"
+        "  metamemory eval --sim medium:1,2,3 --seeds 3 --sweep-drop-rates 0,0.2,0.4,0.6 --out results/sim",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--dataset", action="append", default=[], help="question set (repeat, paired with --memory)"
+    )
+    p.add_argument(
+        "--memory", action="append", default=[], help="memory directory for the matching --dataset"
+    )
+    p.add_argument(
+        "--format", help="dataset format if detection is not wanted (sim, spacelocqa, navqa, cases)"
+    )
+    p.add_argument(
+        "--sim",
+        metavar="SIZE:SEEDS",
+        help="generate simulated worlds (e.g. medium:1,2,3), build their memories with sim perception and evaluate",
+    )
+    p.add_argument("--methods", default=",".join(METHODS), help=f"comma-separated, from {', '.join(METHODS)}")
+    p.add_argument("--seeds", type=int, default=1, help="repeat each question with seeds 0..N-1 (default 1)")
+    p.add_argument("--llm", help="LLM for the agents (default: none -> each method's offline planner)")
+    p.add_argument("--planner", choices=("auto", "rules"), default="auto", help="rules: ignore --llm")
+    p.add_argument("--vlm", help="VLM for verification / map reading (default: sim for simulated memories)")
+    p.add_argument("--per-category", type=int, default=15, help="--sim: questions per category (default 15)")
+    p.add_argument(
+        "--sweep-drop-rates", type=_floats, help="--sim: also rebuild with these caption drop rates"
+    )
+    p.add_argument("--out", required=True, help="results folder")
+    p.add_argument("--no-progress", action="store_true")
+    _add_backend_flags(p)
+    p.set_defaults(func=cmd_eval)
+
+
+def _sim_suites(
+    spec: str, out: Path, per_category: int, embedder: str, progress: bool
+) -> tuple[list[Any], list[Path]]:
+    from .eval.datasets import load_dataset
+    from .eval.runner import Suite
+    from .eval.sweep import build_sim_memory
+    from .sim import generate_world, record_tour
+    from .sim.questions import write_questions
+
+    size, _, seeds = spec.partition(":")
+    suites, worlds = [], []
+    for seed in [int(s) for s in seeds.split(",") if s.strip()] or [0]:
+        world = out / "worlds" / f"{size}-{seed}"
+        if not (world / "world.json").exists():
+            record_tour(generate_world(size, seed), world, progress=progress)
+        write_questions(world, n_per_category=per_category, seed=seed)
+        memdir = build_sim_memory(world, out / "memories" / f"{size}-{seed}", 0.3, embedder, seed=seed)
+        suites.append(Suite(world.name, load_dataset(world, format="sim").cases, memdir))
+        worlds.append(world)
+    return suites, worlds
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    import shlex
+    import time
+
+    from .eval.datasets import load_dataset
+    from .eval.methods import METHODS
+    from .eval.report import write_report
+    from .eval.runner import Suite, run_eval
+    from .eval.sweep import is_simulated, run_sweep
+
+    started = time.perf_counter()
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise MetamemoryError(f"unknown method(s) {unknown}; choose from {', '.join(METHODS)}")
+    settings = _settings(args, vlm=args.vlm, llm=None if args.planner == "rules" else args.llm)
+    out = Path(args.out)
+    worlds: list[Path] = []
+    if args.sim:
+        suites, worlds = _sim_suites(
+            args.sim, out, args.per_category, settings.embedder, not args.no_progress
+        )
+    else:
+        if not args.dataset or len(args.dataset) != len(args.memory):
+            raise MetamemoryError(
+                "give --dataset and --memory in pairs (one memory per question set), or --sim"
+            )
+        suites = []
+        for dataset_path, memdir in zip(args.dataset, args.memory, strict=True):
+            dataset = load_dataset(dataset_path, format=args.format)
+            for warning in dataset.warnings:
+                log.warning("%s: %s", dataset_path, warning)
+            suites.append(Suite(dataset.name, dataset.cases, Path(memdir)))
+    if args.sweep_drop_rates and not worlds:
+        worlds = [Path(d) if Path(d).is_dir() else Path(d).parent for d in args.dataset]
+        if not all(is_simulated(w) for w in worlds):
+            raise MetamemoryError("--sweep-drop-rates needs simulated worlds (world.json + visibility.jsonl)")
+
+    def models(seed: int, memory: Any) -> tuple[Any, Any]:
+        from .backends.registry import resolve
+
+        options = settings.backend_options()
+        recordings = {rid: Path(r["path"]) for rid, r in memory.meta.get("recordings", {}).items()}
+        spec = settings.vlm or (
+            "sim" if recordings and all(is_simulated(p) for p in recordings.values()) else None
+        )
+        vlm = resolve("vlm", spec, recordings=recordings, seed=seed, **options) if spec else None
+        llm = resolve("llm", settings.llm, **options) if settings.llm else None
+        return vlm, llm
+
+    seeds = list(range(max(1, args.seeds)))
+    rows = run_eval(suites, methods, seeds, out, models, progress=not args.no_progress)
+    sweep_rows = None
+    if args.sweep_drop_rates:
+        sweep_rows = run_sweep(
+            worlds,
+            args.sweep_drop_rates,
+            methods,
+            seeds,
+            out,
+            embedder_spec=settings.embedder,
+            models=models,
+            progress=not args.no_progress,
+        )
+    command = (
+        "metamemory " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+        if sys.argv[0].endswith("metamemory")
+        else ""
+    )
+    report = write_report(
+        rows,
+        out,
+        methods=methods,
+        command=command,
+        seconds=time.perf_counter() - started,
+        sweep_rows=sweep_rows,
+    )
+    print(report.read_text())
+    print(f"report: {report}")
+    return 0
+
+
 # ---- demo ----------------------------------------------------------------------------------
 
 
@@ -378,13 +544,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 # ---- main ----------------------------------------------------------------------------------
 
+
 def add_sim(sub: argparse._SubParsersAction) -> None:
     from .sim import cli as sim_cli
 
     sim_cli.add_parser(sub)
 
 
-COMMANDS = [add_build, add_inspect, add_ask, add_route, add_sim, add_demo]
+COMMANDS = [add_build, add_inspect, add_ask, add_route, add_sim, add_eval, add_demo]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -405,7 +572,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv  # what was asked, for reports that say how to reproduce them
     level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
     logging.basicConfig(level=level, format="metamemory: %(message)s")
     logging.captureWarnings(True)
