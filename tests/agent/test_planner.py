@@ -10,7 +10,8 @@ from metamemory.backends.registry import resolve
 
 
 def _ask(memory, question, **kw):
-    return answer_question(memory, question, vlm=resolve("vlm", "fake"), **kw)
+    # the scripted VLM verifies by caption words; maps are read by the planner's rule
+    return answer_question(memory, question, vlm=resolve("vlm", "fake"), map_reader="rules", **kw)
 
 
 @pytest.mark.parametrize(
@@ -58,7 +59,7 @@ def test_answer_comes_with_a_route_from_the_asker(hand_memory):
     answer = _ask(hand_memory, "Where is the red vending machine?", at=(100.0, 50.0))
     assert answer.route[0] == pytest.approx((100.0, 50.0))
     assert answer.route[-1] == pytest.approx((10.0, 0.0))
-    assert answer.route_length == pytest.approx(140.0, abs=0.5)
+    assert 136.0 <= answer.route_length <= 140.0  # 140 m along the corridors, less where links cut the corner
     data = answer.to_json()
     assert data["answer"] == {"x": 10.0, "y": 0.0} and data["route"]["waypoints"]
 

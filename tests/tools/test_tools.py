@@ -95,10 +95,11 @@ def test_mi_route_features_and_choice_for_a_route_question(ctx):
         candidates=MACHINES,
     )
     by_label = {c["label"]: c for c in result["candidates"]}
-    assert by_label["C4"]["detour"] == pytest.approx(80.0, abs=0.5)  # the dead end costs 40 m there and back
+    # the dead end costs 40 m there and back (a little less where 4 m links cut the corner)
+    assert 75.0 <= by_label["C4"]["detour"] <= 80.0
     assert by_label["C2"]["detour"] == pytest.approx(0.0, abs=0.5)
     assert result["choice"]["label"] != "C4" and result["choice"]["by"] == "rules"
-    assert result["routes"][0]["length"] == pytest.approx(150.0, abs=0.5)
+    assert 146.0 <= result["routes"][0]["length"] <= 150.0
     assert ctx.maps, "a cognitive map was drawn"
 
 

@@ -35,17 +35,21 @@ def answer_question(
     tools: tuple[str, ...] = ("ssr", "srr", "mi"),
     time_window: tuple[float, float] | None = None,
     max_steps: int = 8,
+    map_reader: str = "auto",
 ) -> Answer:
     """Answer ``question``: the LLM agent when an LLM is given (``planner`` auto/llm), else the rules.
 
     ``at`` is the asker's position (also the route's start; default: the recording's last pose).
-    ``use_images=False`` and a reduced ``tools`` tuple are the paper's ablations.
+    ``use_images=False`` and a reduced ``tools`` tuple are the paper's ablations. ``map_reader``
+    "rules" reads MI's cognitive maps by the scoring rule even when a VLM is present.
     """
     if planner not in PLANNERS:
         raise MetamemoryError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
     if planner == "llm" and llm is None:
         raise MetamemoryError("--planner llm needs an LLM: pass --llm (e.g. openai:gpt-4o)")
-    ctx = ToolContext(memory, vlm=vlm, llm=llm, use_images=use_images, time_window=time_window)
+    ctx = ToolContext(
+        memory, vlm=vlm, llm=llm, use_images=use_images, time_window=time_window, map_reader=map_reader
+    )
     vlm_before = vlm.usage.snapshot() if vlm is not None else None
     if llm is not None and planner != "rules":
         from .loop import run_agent

@@ -46,12 +46,18 @@ class RulePlanner:
     """Answers with rules; ``k`` memories per retrieval."""
 
     def __init__(
-        self, ctx: ToolContext, trace: Trace, k: int = 8, at: tuple[float, float] | None = None
+        self,
+        ctx: ToolContext,
+        trace: Trace,
+        k: int = 8,
+        at: tuple[float, float] | None = None,
+        tools: tuple[str, ...] = ("ssr", "srr", "mi"),
     ) -> None:
         self.ctx = ctx
         self.trace = trace
         self.k = k
         self.at = at
+        self.tools = tools
 
     # ---- tool calls, recorded --------------------------------------------------------------
 

@@ -28,6 +28,8 @@ class ToolContext:
     vlm: VLM | None = None
     llm: LLM | None = None
     use_images: bool = True
+    #: who reads MI's cognitive map: "auto" (the VLM if there is one), "vlm" or "rules"
+    map_reader: str = "auto"
     concurrency: int = 4
     time_window: tuple[float, float] | None = None
     #: records seen by any tool, by id (the agent's answer must rest on these)

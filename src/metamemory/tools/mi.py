@@ -120,7 +120,7 @@ def memory_integration(
     candidates: list[dict[str, Any]],
     ends: list[dict[str, Any]] | None = None,
     direction: str | None = None,
-    reader: str = "auto",
+    reader: str | None = None,
 ) -> dict[str, Any]:
     """Build the cognitive map for these landmarks and pick a candidate (see module docs)."""
     from .cogmap import render_cognitive_map
@@ -155,7 +155,7 @@ def memory_integration(
     by = "rules"
     reasoning = ""
     index = rule_choice(listed, bool(ends_p), direction)
-    if ctx.vlm is not None and reader in ("auto", "vlm"):
+    if ctx.vlm is not None and (reader or ctx.map_reader) in ("auto", "vlm"):
         try:
             choice = ctx.vlm.read_map(cogmap.image, question, listed)
             index = [c["label"] for c in listed].index(choice.label)
