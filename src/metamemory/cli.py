@@ -578,6 +578,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
     logging.basicConfig(level=level, format="metamemory: %(message)s")
     logging.captureWarnings(True)
+    if not args.verbose:  # libraries' own progress chatter
+        for noisy in ("sentence_transformers", "httpx", "transformers"):
+            logging.getLogger(noisy).setLevel(logging.WARNING)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
