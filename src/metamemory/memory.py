@@ -136,7 +136,7 @@ class Memory:
     def store_uri(self) -> str:
         """A Milvus server URI as given, or the Lite file resolved inside the memory directory."""
         uri = self.meta["store_uri"]
-        if uri.startswith(("http://", "https://", "tcp://")):
+        if uri.startswith(("http://", "https://", "tcp://", "grpc://", "unix:")):
             return uri
         return str((self.root / uri).resolve())
 
