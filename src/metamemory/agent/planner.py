@@ -14,6 +14,7 @@ It parses the question (:mod:`metamemory.agent.parse`, recorded in the trace) an
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,6 +33,8 @@ PLACE_RADIUS = 6.0
 #: radius (m) of the SRR fallback around a semantic hit or a landmark
 SRR_RADIUS = 10.0
 NEAR_RADIUS = 20.0
+#: at most this many candidate places are checked for a local question
+MAX_PLACES = 8
 
 
 @dataclass
@@ -68,14 +71,17 @@ class RulePlanner:
         return result
 
     def ssr(self, target: str, k: int | None = None) -> list[dict[str, Any]]:
-        return self._call("ssr", semantic_retrieval, target=target, k=k or self.k)["candidates"]
+        return _confirm(
+            self._call("ssr", semantic_retrieval, target=target, k=k or self.k)["candidates"], target
+        )
 
-    def srr(self, x: float, y: float, radius: float, target: str) -> list[dict[str, Any]]:
+    def srr(
+        self, x: float, y: float, radius: float, target: str, k: int | None = None
+    ) -> list[dict[str, Any]]:
         if "srr" not in self.tools:  # the no-SRR ablation
             return []
-        return self._call("srr", range_retrieval, x=x, y=y, radius=radius, target=target, k=self.k)[
-            "candidates"
-        ]
+        result = self._call("srr", range_retrieval, x=x, y=y, radius=radius, target=target, k=k or self.k)
+        return _confirm(result["candidates"], target)
 
     def mi(self, question: str, **kw: Any) -> dict[str, Any]:
         return self._call("mi", memory_integration, question=question, **kw)
@@ -85,8 +91,8 @@ class RulePlanner:
     @staticmethod
     def best(candidates: list[dict[str, Any]]) -> dict[str, Any] | None:
         """The most similar verified candidate, else (no verification possible/none verified) None."""
-        verified = [c for c in candidates if c["verified"]]
-        return max(verified, key=lambda c: c["similarity"] or 0.0) if verified else None
+        confirmed = [c for c in candidates if c["confirmed"]]
+        return max(confirmed, key=lambda c: (c["support"], c["similarity"] or 0.0)) if confirmed else None
 
     def locate(self, name: str) -> dict[str, Any] | None:
         """Position of a named landmark: its best verified memory, else its most similar one."""
@@ -96,12 +102,12 @@ class RulePlanner:
     def find(self, target: str) -> list[dict[str, Any]]:
         """Candidates for the target: verified SSR hits, else verified SRR hits around the top SSR hits."""
         hits = self.ssr(target)
-        verified = [c for c in hits if c["verified"]]
-        if verified or not hits or hits[0]["verified"] is None:
-            return verified or hits
+        confirmed = [c for c in hits if c["confirmed"]]
+        if confirmed or not hits:
+            return confirmed or hits
         for hit in hits[:3]:
-            verified += [c for c in self.srr(hit["x"], hit["y"], SRR_RADIUS, target) if c["verified"]]
-        return _unique(verified) or hits
+            confirmed += [c for c in self.srr(hit["x"], hit["y"], SRR_RADIUS, target) if c["confirmed"]]
+        return _unique(confirmed) or hits
 
     # ---- intents ---------------------------------------------------------------------------
 
@@ -126,39 +132,75 @@ class RulePlanner:
         if not candidates:
             return PlanResult(None, reason=f"no memory matches {target!r}")
         best = self.best(candidates) or candidates[0]
-        how = "verified" if best["verified"] else "most similar (not verified)"
+        how = {2: "verified and captioned", 1: "verified or captioned", 0: "most similar (unconfirmed)"}[
+            best["support"]
+        ]
         return PlanResult((best["x"], best["y"]), [best["id"]], f"{target}: {how} memory {best['id']}")
 
     def where_am_i(self, q: ParsedQuestion) -> PlanResult:
+        """Score candidate places by how many of the named things are verified within a few metres.
+
+        Candidate places are the verified SSR hits of every thing; at each (up to
+        ``MAX_PLACES``), SRR looks for the things not yet seen there, so a thing the captions
+        dropped is still found by the image check of a neighbouring memory.
+        """
         things = q.things or ([q.target] if q.target else [])
         if not things:
             return PlanResult(None, reason="no things named to recognise the place by")
-        support: list[tuple[int, dict[str, Any]]] = []  # (thing index, candidate)
+        seen: list[tuple[int, dict[str, Any]]] = []  # (thing index, verified or best candidate)
         for i, thing in enumerate(things):
-            hits = self.ssr(thing)
-            verified = [c for c in hits if c["verified"]]
-            chosen = verified if verified else ([] if hits and hits[0]["verified"] is False else hits[:3])
-            support += [(i, c) for c in chosen]
-        if not support:
+            hits = self.ssr(thing, k=self.k)
+            seen += [(i, c) for c in hits if c["confirmed"]]
+        if not seen:
             return PlanResult(None, reason=f"none of {things} was found in memory")
-        xy = np.array([[c["x"], c["y"]] for _, c in support])
-        best_score, best_members = (-1, 0.0), []
-        for centre in xy:
-            near = [j for j in range(len(support)) if math.dist(xy[j], centre) <= PLACE_RADIUS]
-            # a place scores by how many *different* things it shows, then by their similarity
-            kinds = {support[j][0] for j in near}
-            sim = sum(
-                max(support[j][1]["similarity"] or 0.0 for j in near if support[j][0] == t) for t in kinds
+
+        def near(centre: tuple[float, float]) -> dict[int, dict[str, Any]]:
+            support: dict[int, dict[str, Any]] = {}
+            for i, c in seen:
+                if math.dist((c["x"], c["y"]), centre) <= PLACE_RADIUS and (
+                    i not in support or c["support"] > support[i]["support"]
+                ):
+                    support[i] = c
+            return support
+
+        wanted = [content_words(t) for t in things]
+
+        def together(c: dict[str, Any]) -> int:
+            words = content_words(c.get("refined_caption") or c["caption"])
+            return sum(1 for w in wanted if w and w <= words)
+
+        def score(support: dict[int, dict[str, Any]]) -> tuple[int, int, int, float]:
+            # distinct things; then the most of them one memory shows together (one view of one
+            # place beats things a wall apart); then how well each is supported; then similarity
+            return (
+                len(support),
+                max((together(c) for c in support.values()), default=0),
+                sum(c["support"] for c in support.values()),
+                sum(c["similarity"] or 0.0 for c in support.values()),
             )
-            score = (len(kinds), sim)
-            if score > best_score:
-                best_score, best_members = score, near
-        pts = xy[best_members]
-        ids = list(dict.fromkeys(support[j][1]["id"] for j in best_members))
-        x, y = pts.mean(axis=0)
-        return PlanResult(
-            (float(x), float(y)), ids, f"{best_score[0]} of {len(things)} things seen within {PLACE_RADIUS} m"
-        )
+
+        places: list[dict[str, Any]] = []
+        for _, c in sorted(seen, key=lambda ic: score(near((ic[1]["x"], ic[1]["y"]))), reverse=True):
+            if all(math.dist((c["x"], c["y"]), (p["x"], p["y"])) > PLACE_RADIUS / 2 for p in places):
+                places.append(c)
+        best: tuple[tuple[int, int, int, float], list[dict[str, Any]]] = ((-1, 0, 0, 0.0), [])
+        for place in places[:MAX_PLACES]:
+            centre = (place["x"], place["y"])
+            support = near(centre)
+            for i, thing in enumerate(things):
+                if i not in support:
+                    found = [
+                        c for c in self.srr(centre[0], centre[1], PLACE_RADIUS, thing, k=3) if c["confirmed"]
+                    ]
+                    if found:
+                        support[i] = max(found, key=lambda c: (c["support"], c["similarity"] or 0.0))
+            if score(support) > best[0]:
+                best = (score(support), list(support.values()))
+        (count, *_), members = best
+        x = float(np.mean([c["x"] for c in members]))
+        y = float(np.mean([c["y"] for c in members]))
+        ids = list(dict.fromkeys(c["id"] for c in members))
+        return PlanResult((x, y), ids, f"{count} of {len(things)} things verified within {PLACE_RADIUS} m")
 
     def global_question(self, q: ParsedQuestion) -> PlanResult:
         target = q.target or q.text
@@ -190,9 +232,9 @@ class RulePlanner:
             near = [
                 c for c in candidates if math.dist((c["x"], c["y"]), (start["x"], start["y"])) <= NEAR_RADIUS
             ]
-            if not any(c["verified"] for c in near):
+            if not any(c["confirmed"] for c in near):
                 extra = self.srr(start["x"], start["y"], NEAR_RADIUS, target)
-                candidates = _unique([c for c in extra if c["verified"]] + candidates)
+                candidates = _unique([c for c in extra if c["confirmed"]] + candidates)
         if not candidates:
             return PlanResult(None, evidence, reason=f"no memory matches {target!r}")
         if start is None:
@@ -217,7 +259,7 @@ class RulePlanner:
         self, name: str, evidence: list[str]
     ) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
         hits = self.ssr(name, k=10)
-        pool = [c for c in hits if c["verified"]] or hits
+        pool = [c for c in hits if c["confirmed"]] or hits
         if not pool:
             return None, None
         first = pool[0]
@@ -253,7 +295,7 @@ def _choose_without_map(
     from ..tools.mi import rule_choice
     from ..topomap import bearing_deg
 
-    pool = [c for c in candidates if c["verified"]] or candidates
+    pool = [c for c in candidates if c["confirmed"]] or candidates
     s = np.array([start["x"], start["y"]])
     feats = []
     for c in pool:
@@ -267,6 +309,59 @@ def _choose_without_map(
         feats.append(f)
     best = pool[rule_choice(feats, end is not None, direction)]
     return PlanResult((best["x"], best["y"]), [best["id"], *evidence], "chosen by straight-line rule (no MI)")
+
+
+_WORD = re.compile(r"[a-z0-9]+")
+_STOP = frozenset(
+    [
+        "a",
+        "an",
+        "the",
+        "of",
+        "to",
+        "in",
+        "on",
+        "at",
+        "with",
+        "and",
+        "or",
+        "is",
+        "are",
+        "for",
+        "from",
+        "my",
+        "me",
+        "i",
+        "some",
+        "any",
+        "this",
+        "that",
+    ]
+)
+
+
+def content_words(text: str) -> set[str]:
+    """Lower-case content words, plural 's' dropped: what 'mentions' compares."""
+    out = set()
+    for w in _WORD.findall(text.lower()):
+        if w in _STOP:
+            continue
+        out.add(w[:-1] if len(w) > 3 and w.endswith("s") and not w.endswith("ss") else w)
+    return out
+
+
+def _confirm(candidates: list[dict[str, Any]], target: str) -> list[dict[str, Any]]:
+    """Mark what supports each candidate: the VLM's verification and the (refined) caption naming
+    every content word of the target, as an agent reading the tool's output would weigh them.
+    ``confirmed`` needs at least one; ``support`` counts both (a VLM's no is not overruled by
+    similarity alone, but a refined caption that names the target is evidence)."""
+    wanted = content_words(target)
+    for c in candidates:
+        text = c.get("refined_caption") or c["caption"]
+        mentions = bool(wanted) and wanted <= content_words(text)
+        c["support"] = int(bool(c["verified"])) + int(mentions)
+        c["confirmed"] = c["support"] > 0
+    return candidates
 
 
 def _point(c: dict[str, Any]) -> dict[str, Any]:

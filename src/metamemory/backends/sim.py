@@ -358,6 +358,23 @@ class SeenObject:
     distance: float
 
 
+def names_in(target: str, texts: list[str], whole: bool = False) -> bool:
+    """Does ``target`` ask for a named sign or place ("the Library", "the sign that reads Room 423")?
+
+    Only name-like targets count (a capitalised word, a digit or a quote), so "blue chair" never
+    matches by words alone. With ``whole`` each text is one name (a sign's text, a room name) whose
+    words must all be in the target; otherwise (a caption) all the target's content words must be in it.
+    """
+    if not (re.search(r"[0-9'\"]", target) or any(w[:1].isupper() for w in target.split())):
+        return False
+    wanted = {w for w in tokens(target) if w not in _STOP and len(w) > 1}
+    if not wanted:
+        return False
+    if whole:
+        return any((name := set(tokens(t))) and name <= wanted for t in texts if t)
+    return any(wanted <= set(tokens(t)) for t in texts)
+
+
 @dataclass
 class Observation:
     """What the simulated camera saw during a time window (before any dropping)."""
@@ -800,11 +817,15 @@ class SimulatedVLM(VLM):
         wanted = Target.parse(target)
         if image is None:
             # no raw image: all a model could do is read the stored caption
-            present = wanted.in_text(record.caption)
+            present = wanted.in_text(record.caption) or names_in(target, [record.caption])
             refined = record.caption
         else:
             obs = self.observation(record.recording_id, record.start_time, record.end_time)
             present = any(wanted.matches(o.kind, o.colour) for o in obs.objects)
+            # a place or sign asked for by name ("the Library", "the sign that reads Room 423")
+            present = present or names_in(
+                target, [*obs.signs, *([obs.place] if obs.place else [])], whole=True
+            )
             refined = compose_caption(obs, obs.objects, f"{self.seed}:verify:{record.id}")
         if stable_random(self.seed, "verify", record.id, target) < self.verify_error:
             present = not present
