@@ -292,3 +292,14 @@ def test_several_recordings_by_id_or_by_time(tmp_path: Path) -> None:
     )
     assert "cup" in by_id.caption(request(0, 3.0, 5.9, rec="rb"))
     assert "cup" not in by_id.caption(request(0, 3.0, 5.9, rec="ra"))  # nearest frame of ra: the Library
+
+
+def test_named_signs_and_places_are_recognised_only_by_name() -> None:
+    from metamemory.backends.sim import names_in
+
+    assert names_in("the sign that reads 'Room 335'", ["Room 335", "Gym"], whole=True)
+    assert not names_in("the sign that reads 'Room 336'", ["Room 335"], whole=True)
+    assert names_in("Cafeteria Restroom", ["Cafeteria Restroom"], whole=True)
+    assert not names_in("blue chair", ["Blue"], whole=True)  # not name-like: objects go by kind
+    assert names_in("Room 423", ["A corridor. A sign reads 'Room 423'."])
+    assert not names_in("Room 423", ["A corridor. A sign reads 'Room 424'."])
