@@ -12,6 +12,7 @@ from __future__ import annotations
 import html
 import json
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -113,10 +114,6 @@ def _progress(items: list[Any], enabled: bool, desc: str):
     from tqdm import tqdm
 
     return tqdm(items, desc=desc, unit="q", dynamic_ncols=True)
-
-
-def _json_float(v: Any) -> Any:
-    return None if isinstance(v, float) else str(v)
 
 
 def format_table(summary: dict[str, dict[str, Any]]) -> str:

@@ -1,0 +1,93 @@
+"""The command line end to end on a caption-only memory (fake embedder: no model load)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from metamemory.cli import main
+
+
+@pytest.fixture
+def captions_file(tmp_path):
+    entries = [
+        {"caption": "a corridor with grey walls", "time": 100.0 + 3 * i, "position": [2.0 * i, 0.0, 0.0]}
+        for i in range(30)
+    ]
+    entries[5]["caption"] = "a red vending machine next to a door"
+    entries[25]["caption"] = "a blue sofa in a lounge"
+    path = tmp_path / "captions.json"
+    path.write_text(json.dumps(entries))
+    return path
+
+
+def _build(captions_file, mem, capsys):
+    assert main(["-q", "build", str(captions_file), "--memory", str(mem), "--embedder", "fake:hash-64"]) == 0
+    return capsys.readouterr().out
+
+
+def test_build_inspect_route_ask(tmp_path, captions_file, capsys):
+    mem = tmp_path / "mem"
+    out = _build(captions_file, mem, capsys)
+    assert "30 segments added" in out
+
+    assert main(["inspect", "--memory", str(mem), "--json", "--map", str(tmp_path / "map.png")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["count"] == 30
+    assert summary["embedder"]["name"] == "fake:hash-64"
+    assert summary["extent"]["x_max"] == pytest.approx(58.0)
+    assert summary["time_span"]["seconds"] == pytest.approx(87.0)
+    assert (tmp_path / "map.png").stat().st_size > 1000
+
+    assert main(["route", "--memory", str(mem), "--from", "0,0", "--to", "58,0", "--json"]) == 0
+    route = json.loads(capsys.readouterr().out)
+    assert route["length"] == pytest.approx(58.0, abs=0.1)
+    assert route["waypoints"][0] == [0.0, 0.0] and route["waypoints"][-1] == [58.0, 0.0]
+
+    assert (
+        main(["ask", "Where is the red vending machine?", "--memory", str(mem), "--json", "--at", "0,0"]) == 0
+    )
+    answer = json.loads(capsys.readouterr().out)
+    assert answer["answer"] == {"x": 10.0, "y": 0.0}
+    assert answer["evidence"][0]["caption"].startswith("a red vending machine")
+    assert answer["route"]["waypoints"][0] == [0.0, 0.0]
+    assert answer["trace"]["steps"]
+
+
+def test_rebuild_resumes_and_keeps_the_embedder(tmp_path, captions_file, capsys):
+    mem = tmp_path / "mem"
+    _build(captions_file, mem, capsys)
+    # no --embedder: the memory's own is used, everything is already stored
+    assert main(["build", str(captions_file), "--memory", str(mem)]) == 0
+    assert "0 segments added, 30 already stored" in capsys.readouterr().out
+
+
+def test_errors_are_one_line_with_exit_code_2(tmp_path, captions_file, capsys):
+    assert main(["inspect", "--memory", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and "metamemory build" in err
+
+    assert main(["build", str(tmp_path / "missing"), "--memory", str(tmp_path / "m")]) == 2
+    assert "missing" in capsys.readouterr().err
+
+    mem = tmp_path / "mem"
+    _build(captions_file, mem, capsys)
+    assert main(["build", str(captions_file), "--memory", str(mem), "--embedder", "fake:hash-32"]) == 2
+    assert "fake:hash-64" in capsys.readouterr().err
+
+
+def test_frames_without_a_vlm_ask_for_one(tmp_path, capsys):
+    from conftest import write_folder_recording
+
+    rec = write_folder_recording(tmp_path / "rec", n_frames=4)
+    assert main(["build", str(rec), "--memory", str(tmp_path / "m"), "--embedder", "fake:hash-8"]) == 2
+    assert "--vlm" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["build", "inspect", "ask", "route", "eval", "demo", "sim"])
+def test_every_command_has_help(command, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main([command, "--help"])
+    assert exit_info.value.code == 0
+    assert "usage: metamemory" in capsys.readouterr().out
