@@ -102,7 +102,10 @@ def run_demo(
         overview = write_trajectory_map(memory, out / "memory-map.png")
     result.summary = summarize(result.rows)
     (out / "results.jsonl").write_text(
-        "".join(json.dumps(r, default=_json_float) + "\n" for r in result.rows)
+        "".join(
+            json.dumps({**r, "error": r["error"] if math.isfinite(r["error"]) else None}) + "\n"
+            for r in result.rows
+        )
     )
     result.report = write_report(result, overview)
     return result
