@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 from ..errors import RecordingError, UnreadableFrameError
 from ..types import Frame
 from .base import Recording
-from .poses import content_id, fit_frames, read_pose_text, stamp_scale
+from .poses import PoseTrack, content_id, fit_frames, read_pose_text, stamp_scale
 
 if TYPE_CHECKING:
     from PIL.Image import Image
@@ -42,7 +42,25 @@ def image_loader(path: Path) -> Callable[[], Image]:
     return lambda: load_image_file(path)
 
 
-class FolderRecording(Recording):
+class ImageFileRecording(Recording):
+    """Image files on disk with a pose track: subclasses fill ``track`` and ``_frames`` ``[(t, path)]``."""
+
+    track: PoseTrack
+    _frames: list[tuple[float, Path]]
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    def time_span(self) -> tuple[float, float]:
+        return self._frames[0][0], self._frames[-1][0]
+
+    def frames(self) -> Iterator[Frame]:
+        poses = self.track.poses_at([t for t, _ in self._frames])
+        for (t, f), pose in zip(self._frames, poses, strict=True):
+            yield Frame(t, pose, image_loader(f), str(f))
+
+
+class FolderRecording(ImageFileRecording):
     """``DIR/camera/*.png`` named by unix timestamp, posed by ``DIR/odometry.txt``."""
 
     format = "folder"
@@ -86,14 +104,3 @@ class FolderRecording(Recording):
             [odometry.read_bytes(), *(f"{t!r}:{f.name}" for t, f in stamped)],
         )
         super().__init__(root, rid)
-
-    def __len__(self) -> int:
-        return len(self._frames)
-
-    def time_span(self) -> tuple[float, float]:
-        return self._frames[0][0], self._frames[-1][0]
-
-    def frames(self) -> Iterator[Frame]:
-        poses = self.track.poses_at([t for t, _ in self._frames])
-        for (t, f), pose in zip(self._frames, poses, strict=True):
-            yield Frame(t, pose, image_loader(f), str(f))

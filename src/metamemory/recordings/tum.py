@@ -7,13 +7,10 @@ often starts a little after the first frame: pass ``clip_to_poses=True`` to drop
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import RecordingError
-from ..types import Frame
-from .base import Recording
-from .folder import image_loader
+from .folder import ImageFileRecording
 from .poses import content_id, fit_frames, read_pose_text
 
 
@@ -43,7 +40,7 @@ def read_rgb_list(path: Path) -> list[tuple[float, str]]:
     return entries
 
 
-class TumRecording(Recording):
+class TumRecording(ImageFileRecording):
     """A TUM RGB-D sequence folder (depth is ignored)."""
 
     format = "tum"
@@ -65,14 +62,3 @@ class TumRecording(Recording):
         self._frames = [(t, root / name) for (t, name), k in zip(entries, keep, strict=True) if k]
         rid = content_id(root.resolve().name, [gt.read_bytes(), rgb.read_bytes()])
         super().__init__(root, rid)
-
-    def __len__(self) -> int:
-        return len(self._frames)
-
-    def time_span(self) -> tuple[float, float]:
-        return self._frames[0][0], self._frames[-1][0]
-
-    def frames(self) -> Iterator[Frame]:
-        poses = self.track.poses_at([t for t, _ in self._frames])
-        for (t, f), pose in zip(self._frames, poses, strict=True):
-            yield Frame(t, pose, image_loader(f), str(f))
