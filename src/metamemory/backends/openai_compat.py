@@ -281,8 +281,22 @@ class _OpenAIBackend:
                 f"{role} spec {provider!r} names no model; write {provider}:<model>, e.g. {_EXAMPLES[role]}"
             )
         self.provider = provider  # one class serves every provider
+        # sampling options for chat roles, sent only when given (some models reject them)
+        self.temperature: float | None = options.pop("temperature", None)
+        self.max_tokens: int | None = options.pop("max_tokens", None)
         client = options.pop("client", None)
         self.client: OpenAICompatibleClient = client or make_client(provider, **options)
+
+    def _chat_completion(self, payload: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any], float]:
+        """POST a chat completion with the backend's sampling options; (reply, message, seconds)."""
+        if self.temperature is not None:
+            payload["temperature"] = self.temperature
+        if self.max_tokens is not None:
+            payload["max_tokens"] = self.max_tokens
+        start = time.perf_counter()
+        reply = self.client.post("/chat/completions", payload)
+        seconds = time.perf_counter() - start
+        return reply, self._message(reply), seconds
 
     def _message(self, reply: dict[str, Any]) -> dict[str, Any]:
         """``choices[0].message`` of a chat reply, or MalformedReplyError."""
@@ -335,8 +349,6 @@ class OpenAIVLM(_OpenAIBackend, ChatVLM):
 
     def __init__(self, model: str, provider: str = "openai", **options: Any) -> None:
         ChatVLM.__init__(self, model)
-        self.temperature: float | None = options.pop("temperature", None)
-        self.max_tokens: int | None = options.pop("max_tokens", None)
         self._setup(model, provider, "vlm", options)
 
     def chat(self, prompt: str, images: list[Image], system: str | None = None) -> str:
@@ -346,15 +358,7 @@ class OpenAIVLM(_OpenAIBackend, ChatVLM):
         messages: list[dict[str, Any]] = [{"role": "user", "content": content}]
         if system:
             messages.insert(0, {"role": "system", "content": system})
-        payload: dict[str, Any] = {"model": self.model, "messages": messages}
-        if self.temperature is not None:
-            payload["temperature"] = self.temperature
-        if self.max_tokens is not None:
-            payload["max_tokens"] = self.max_tokens
-        start = time.perf_counter()
-        reply = self.client.post("/chat/completions", payload)
-        seconds = time.perf_counter() - start
-        message = self._message(reply)
+        reply, message, seconds = self._chat_completion({"model": self.model, "messages": messages})
         text = _text(message.get("content"))
         if not text:
             refusal = message.get("refusal")
@@ -435,8 +439,6 @@ class OpenAILLM(_OpenAIBackend, LLM):
 
     def __init__(self, model: str, provider: str = "openai", **options: Any) -> None:
         LLM.__init__(self, model)
-        self.temperature: float | None = options.pop("temperature", None)
-        self.max_tokens: int | None = options.pop("max_tokens", None)
         self._setup(model, provider, "llm", options)
 
     def chat(
@@ -450,14 +452,7 @@ class OpenAILLM(_OpenAIBackend, LLM):
             payload["tools"] = tools
         if tool_choice is not None:
             payload["tool_choice"] = tool_choice
-        if self.temperature is not None:
-            payload["temperature"] = self.temperature
-        if self.max_tokens is not None:
-            payload["max_tokens"] = self.max_tokens
-        start = time.perf_counter()
-        reply = self.client.post("/chat/completions", payload)
-        seconds = time.perf_counter() - start
-        message = self._message(reply)
+        reply, message, seconds = self._chat_completion(payload)
         calls = [self._tool_call(i, call) for i, call in enumerate(message.get("tool_calls") or [])]
         prompt_tokens, completion_tokens = _tokens(reply)
         self.usage.add(prompt_tokens, completion_tokens, seconds)
