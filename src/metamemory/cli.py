@@ -459,16 +459,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
             raise MetamemoryError("--sweep-drop-rates needs simulated worlds (world.json + visibility.jsonl)")
 
     def models(seed: int, memory: Any) -> tuple[Any, Any]:
-        from .backends.registry import resolve
-
-        options = settings.backend_options()
-        recordings = {rid: Path(r["path"]) for rid, r in memory.meta.get("recordings", {}).items()}
-        spec = settings.vlm or (
-            "sim" if recordings and all(is_simulated(p) for p in recordings.values()) else None
-        )
-        vlm = resolve("vlm", spec, recordings=recordings, seed=seed, **options) if spec else None
-        llm = resolve("llm", settings.llm, **options) if settings.llm else None
-        return vlm, llm
+        return open_models(memory, settings, seed=seed)
 
     seeds = list(range(max(1, args.seeds)))
     rows = run_eval(suites, methods, seeds, out, models, progress=not args.no_progress)
@@ -484,11 +475,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
             models=models,
             progress=not args.no_progress,
         )
-    command = (
-        "metamemory " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-        if sys.argv[0].endswith("metamemory")
-        else ""
-    )
+    # the traces stay in results.jsonl; a compact copy (no traces) is small enough to commit
+    compact = [{k: v for k, v in r.items() if k != "trace"} for r in rows + (sweep_rows or [])]
+    (out / "results-compact.jsonl").write_text("".join(json.dumps(r) + "\n" for r in compact))
+    command = "metamemory " + " ".join(shlex.quote(a) for a in args.argv)
     report = write_report(
         rows,
         out,
