@@ -479,12 +479,23 @@ def cmd_eval(args: argparse.Namespace) -> int:
     compact = [{k: v for k, v in r.items() if k != "trace"} for r in rows + (sweep_rows or [])]
     (out / "results-compact.jsonl").write_text("".join(json.dumps(r) + "\n" for r in compact))
     command = "metamemory " + " ".join(shlex.quote(a) for a in args.argv)
+    # a resumed run adds its time to the earlier ones', so the report states the whole cost
+    timing_file = out / "timing.json"
+    timing = (
+        json.loads(timing_file.read_text()) if timing_file.exists() else {"seconds": 0.0, "invocations": 0}
+    )
+    timing = {
+        "seconds": timing["seconds"] + time.perf_counter() - started,
+        "invocations": timing["invocations"] + 1,
+    }
+    timing_file.write_text(json.dumps(timing))
     report = write_report(
         rows,
         out,
         methods=methods,
         command=command,
-        seconds=time.perf_counter() - started,
+        seconds=timing["seconds"],
+        invocations=timing["invocations"],
         sweep_rows=sweep_rows,
     )
     print(report.read_text())

@@ -136,6 +136,7 @@ def write_report(
     seconds: float | None = None,
     sweep_rows: list[dict[str, Any]] | None = None,
     notes: str = "",
+    invocations: int = 1,
 ) -> Path:
     """Write ``report.md`` (and ``success_curve.png``) into ``out_dir``."""
     methods = [m for m in methods if any(r["method"] == m for r in rows)]
@@ -152,7 +153,10 @@ def write_report(
     if command:
         parts += ["", "Reproduce with:", "", "```", command, "```"]
     if seconds is not None:
-        parts += ["", f"Wall time: {seconds / 60:.1f} min on this machine."]
+        over = (
+            f", summed over {invocations} runs (each later one resumed the first)" if invocations > 1 else ""
+        )
+        parts += ["", f"Wall time: {seconds / 60:.1f} min on this machine{over}."]
     if notes:
         parts += ["", notes]
     parts += ["", "## Success rate (%) within 15 m, by category", "", methods_table(rows, methods)]
