@@ -109,11 +109,14 @@ def _place_labels(ax: Any, items: list[tuple[str, float, float, str]], dpi: floa
     char_w = 0.58 * _FONT_PT * dpi / 72.0
     pts = trans.transform(np.array([[x, y] for _, x, y, _ in items])) if items else np.zeros((0, 2))
     taken = [(px - 6, py - 6, px + 6, py + 6) for px, py in pts]
+    inverse = trans.inverted()
+    leaders: list[list[tuple[float, float]]] = []
+    leader_colours: list[str] = []
 
     def overlap(a: tuple[float, ...], b: tuple[float, ...]) -> float:
         return max(0.0, min(a[2], b[2]) - max(a[0], b[0])) * max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
 
-    for (text, x, y, colour), (px, py) in zip(items, pts, strict=True):
+    for (text, _x, _y, colour), (px, py) in zip(items, pts, strict=True):
         w = len(text) * char_w + 6
         offsets = [(9, 7), (9, -7 - h), (-9 - w, 7), (-9 - w, -7 - h), (-w / 2, 11), (-w / 2, -11 - h)]
         offsets += [(9, 7 + h), (9, -7 - 2 * h), (-9 - w, 7 + h), (-9 - w, -7 - 2 * h)]
@@ -126,20 +129,29 @@ def _place_labels(ax: Any, items: list[tuple[str, float, float, str]], dpi: floa
                 best, best_cost = (dx, dy), cost
         dx, dy = best
         taken.append((px + dx, py + dy, px + dx + w, py + dy + h))
-        ax.annotate(
+        # plain text + one leader collection: annotate() with fancy boxes and arrows costs ~10 ms a label
+        lx, ly = inverse.transform((px + dx + 3, py + dy + 2))
+        ax.text(
+            lx,
+            ly,
             text,
-            xy=(x, y),
-            xytext=(dx + 3, dy + 2),
-            textcoords="offset pixels",
             fontsize=_FONT_PT,
             ha="left",
             va="bottom",
             color="black",
             zorder=6,
-            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": colour, "alpha": 0.85, "lw": 0.8},
-            # A thin leader from label to marker keeps displaced labels attributable.
-            arrowprops={"arrowstyle": "-", "color": colour, "lw": 0.7, "shrinkA": 0, "shrinkB": 5},
+            bbox={"boxstyle": "square,pad=0.15", "fc": "white", "ec": colour, "alpha": 0.85, "lw": 0.8},
         )
+        # a thin leader from label to marker keeps displaced labels attributable (stops 5 px short)
+        vx, vy = px + dx + 3 - px, py + dy + 2 - py
+        norm = math.hypot(vx, vy) or 1.0
+        start = inverse.transform((px + 5 * vx / norm, py + 5 * vy / norm))
+        leaders.append([tuple(start), (lx, ly)])
+        leader_colours.append(colour)
+    if leaders:
+        from matplotlib.collections import LineCollection
+
+        ax.add_collection(LineCollection(leaders, colors=leader_colours, linewidths=0.7, zorder=5.5))
 
 
 def render_cognitive_map(
