@@ -47,28 +47,29 @@ def _category_average(rates: dict[Any, list[float]], method: str, categories: Se
     return [float(np.mean([p[i] for p in per_cat])) for i in range(n)]
 
 
+def _grid(
+    rows: list[dict[str, Any]], methods: Sequence[str], field: str, columns: list[str], threshold: float
+) -> str:
+    """Methods x values of ``field``: success rate (%), mean ± std over seeds, plus the column average."""
+    rates = _seed_rates(rows, lambda r: (r["method"], r[field]), threshold)
+    lines = [f"| method | {' | '.join(columns)} | average |", "|---" * (len(columns) + 2) + "|"]
+    for m in methods:
+        cells = [_fmt(rates.get((m, c))) for c in columns]
+        lines.append(f"| {m} | {' | '.join(cells)} | {_fmt(_category_average(rates, m, columns))} |")
+    return "\n".join(lines)
+
+
 def methods_table(rows: list[dict[str, Any]], methods: Sequence[str], threshold: float = 15.0) -> str:
-    """Methods x category success rate (%), mean ± std over seeds, with the category average."""
+    """Methods x category success rate (%), with the category average."""
     cats = [c for c in CATEGORIES if any(r["category"] == c for r in rows)] or sorted(
         {r["category"] for r in rows}
     )
-    rates = _seed_rates(rows, lambda r: (r["method"], r["category"]), threshold)
-    lines = [f"| method | {' | '.join(cats)} | average |", "|---" * (len(cats) + 2) + "|"]
-    for m in methods:
-        cells = [_fmt(rates.get((m, c))) for c in cats]
-        lines.append(f"| {m} | {' | '.join(cells)} | {_fmt(_category_average(rates, m, cats))} |")
-    return "\n".join(lines)
+    return _grid(rows, methods, "category", cats, threshold)
 
 
 def sequences_table(rows: list[dict[str, Any]], methods: Sequence[str], threshold: float = 15.0) -> str:
     """Methods x world/sequence success rate (%), all categories, with the average over sequences."""
-    seqs = sorted({r["sequence"] for r in rows})
-    rates = _seed_rates(rows, lambda r: (r["method"], r["sequence"]), threshold)
-    lines = [f"| method | {' | '.join(seqs)} | average |", "|---" * (len(seqs) + 2) + "|"]
-    for m in methods:
-        cells = [_fmt(rates.get((m, s))) for s in seqs]
-        lines.append(f"| {m} | {' | '.join(cells)} | {_fmt(_category_average(rates, m, seqs))} |")
-    return "\n".join(lines)
+    return _grid(rows, methods, "sequence", sorted({r["sequence"] for r in rows}), threshold)
 
 
 def errors_table(rows: list[dict[str, Any]], methods: Sequence[str]) -> str:
