@@ -240,9 +240,7 @@ def open_models(memory: Any, settings: Any, seed: int | None = None) -> tuple[An
     options = settings.backend_options()
     if seed is not None:
         options["seed"] = seed
-    recordings = {
-        rid: Path(r["path"]) for rid, r in memory.meta.get("recordings", {}).items() if r.get("path")
-    }
+    recordings = memory.recording_paths()
     spec = settings.vlm
     if spec is None and recordings and all(is_simulated(p) for p in recordings.values()):
         log.info("simulated memory: using the simulated perception (--vlm sim)")
@@ -401,20 +399,19 @@ def add_eval(sub: argparse._SubParsersAction) -> None:
 def _sim_suites(
     spec: str, out: Path, per_category: int, embedder: str, progress: bool
 ) -> tuple[list[Any], list[Path]]:
+    from .backends.registry import resolve
     from .eval.datasets import load_dataset
     from .eval.runner import Suite
-    from .eval.sweep import build_sim_memory
-    from .sim import generate_world, record_tour
+    from .eval.sweep import build_sim_memory, ensure_sim_world
     from .sim.questions import write_questions
 
     size, _, seeds = spec.partition(":")
     suites, worlds = [], []
+    loaded = resolve("embedder", embedder)
     for seed in [int(s) for s in seeds.split(",") if s.strip()] or [0]:
-        world = out / "worlds" / f"{size}-{seed}"
-        if not (world / "world.json").exists():
-            record_tour(generate_world(size, seed), world, progress=progress)
+        world = ensure_sim_world(out / "worlds" / f"{size}-{seed}", size, seed, progress)
         write_questions(world, n_per_category=per_category, seed=seed)
-        memdir = build_sim_memory(world, out / "memories" / f"{size}-{seed}", 0.3, embedder, seed=seed)
+        memdir = build_sim_memory(world, out / "memories" / f"{size}-{seed}", 0.3, loaded, seed=seed)
         suites.append(Suite(world.name, load_dataset(world, format="sim").cases, memdir))
         worlds.append(world)
     return suites, worlds

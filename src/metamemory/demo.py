@@ -45,10 +45,8 @@ def run_demo(
     """Run the demo into ``out_dir`` (reusing a world/memory already there) and return its results."""
     from .agent.ask import answer_question
     from .backends.registry import resolve
-    from .building.pipeline import build_memory
+    from .eval.sweep import build_sim_memory, ensure_sim_world
     from .memory import Memory
-    from .recordings import open_recording
-    from .sim import generate_world, record_tour
     from .sim.questions import write_questions
     from .summary import write_trajectory_map
 
@@ -56,22 +54,15 @@ def run_demo(
     result = DemoResult(out)
     world_dir = out / f"world-{size}-{seed}"
     t = time.perf_counter()
-    if not (world_dir / "odometry.txt").exists() or not (world_dir / "world.json").exists():
-        log.info("generating a %s campus (seed %d) and recording its tour into %s", size, seed, world_dir)
-        record_tour(generate_world(size, seed), world_dir, progress=progress)
+    ensure_sim_world(world_dir, size, seed, progress)
     result.timings["world"] = time.perf_counter() - t
 
     t = time.perf_counter()
     questions = json.loads(write_questions(world_dir, n_per_category=per_category, seed=seed).read_text())
-    recording = open_recording(world_dir)
     embedder = resolve("embedder", embedder_spec)
-    vlm = resolve("vlm", "sim", recordings={recording.id: world_dir}, drop_rate=drop_rate, seed=seed)
-    memory = Memory.create(
-        out / f"memory-{size}-{seed}", embedder.name, embedder.dimension, embedder=embedder
-    )
-    with memory:
-        stats = build_memory(recording, memory, vlm, embedder, progress=progress)
-        log.info("memory: %d added, %d already stored", stats.added, stats.already_stored)
+    memdir = build_sim_memory(world_dir, out / f"memory-{size}-{seed}", drop_rate, embedder, seed, progress)
+    with Memory.open(memdir, embedder=embedder) as memory:
+        vlm = resolve("vlm", "sim", recordings=memory.recording_paths(), drop_rate=drop_rate, seed=seed)
         result.timings["build"] = time.perf_counter() - t
 
         t = time.perf_counter()

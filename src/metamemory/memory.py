@@ -174,6 +174,15 @@ class Memory:
             self._topomap_count = count
         return self._topomap
 
+    def recording_paths(self) -> dict[str, Path]:
+        """Each recording's id and the path it was built from (the sim VLM reads its ground truth there)."""
+        return {rid: Path(r["path"]) for rid, r in self.meta.get("recordings", {}).items() if r.get("path")}
+
+    def last_position(self) -> tuple[float, float] | None:
+        """Where the recording ended (the robot's last stored pose), or None for an empty memory."""
+        ids, xyz, _ = self.store.positions()
+        return (float(xyz[-1, 0]), float(xyz[-1, 1])) if len(ids) else None
+
     def ask(
         self,
         question: str,

@@ -96,7 +96,7 @@ def answer_question(
     answer = Answer(question, position, evidence, reasoning=reasoning, reason=reason, trace=trace.to_json())
     answer.cognitive_map = ctx.maps[-1] if ctx.maps else None
     if position is not None:
-        start = at if at is not None else _last_pose(memory)
+        start = at if at is not None else memory.last_position()
         if start is not None:
             route = memory.topomap().shortest_path(start, position)
             if route is not None:
@@ -118,8 +118,3 @@ def _validate(ctx: ToolContext, x: float, y: float) -> str | None:
         f"({x:.1f}, {y:.1f}) is {d:.0f} m from the nearest stored memory; answer with the position of a "
         "retrieved candidate or a point on the map"
     )
-
-
-def _last_pose(memory: Memory) -> tuple[float, float] | None:
-    ids, xyz, _ = memory.store.positions()
-    return (float(xyz[-1, 0]), float(xyz[-1, 1])) if len(ids) else None

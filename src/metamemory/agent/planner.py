@@ -278,10 +278,8 @@ class RulePlanner:
 
     def _default_start(self) -> dict[str, Any] | None:
         """Without a stated position, start where the recording ended (the robot's last pose)."""
-        ids, xyz, _ = self.ctx.memory.store.positions()
-        if not len(ids):
-            return None
-        return {"x": float(xyz[-1, 0]), "y": float(xyz[-1, 1]), "name": "last recorded position"}
+        last = self.ctx.memory.last_position()
+        return None if last is None else {"x": last[0], "y": last[1], "name": "last recorded position"}
 
 
 def _choose_without_map(
