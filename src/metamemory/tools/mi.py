@@ -109,6 +109,10 @@ def rule_choice(candidates: list[dict[str, Any]], has_ends: bool, direction: str
     return min(indices, key=lambda i: walk(candidates[i]))
 
 
+def _xy(points: list[dict[str, Any]]) -> list[tuple[float, float]]:
+    return [(p["x"], p["y"]) for p in points]
+
+
 def _num(v: Any) -> float:
     return float(v) if v is not None and math.isfinite(float(v)) else math.inf
 
@@ -131,9 +135,8 @@ def memory_integration(
     if direction is not None and direction not in DIRECTIONS:
         raise ToolError(f"mi: direction must be one of {sorted(DIRECTIONS)}, got {direction!r}")
     topo = ctx.memory.topomap()
-    xy = lambda ps: [(p["x"], p["y"]) for p in ps]  # noqa: E731
-    features = topo.route_features(xy(starts_p), xy(ends_p), xy(cands_p))
-    routes = [r for r in topo.paths(xy(starts_p), xy(ends_p)) if r is not None] if ends_p else []
+    features = topo.route_features(_xy(starts_p), _xy(ends_p), _xy(cands_p))
+    routes = [r for r in topo.paths(_xy(starts_p), _xy(ends_p)) if r is not None] if ends_p else []
     listed = []
     for i, (c, f) in enumerate(zip(cands_p, features, strict=True), start=1):
         listed.append(

@@ -61,7 +61,8 @@ def range_retrieval(
         chosen = _rank_with_llm(ctx, [in_range[i] for i in order[:LLM_RANK_POOL]], target, k)
         if chosen is not None:
             by_id = {r.id: i for i, r in enumerate(in_range)}
-            order = [by_id[c] for c in chosen] + [i for i in order if in_range[i].id not in set(chosen)]
+            picked = set(chosen)
+            order = [by_id[c] for c in chosen] + [i for i in order if in_range[i].id not in picked]
             ranking = "llm"
     kept = [in_range[i] for i in order[:k]]
     ctx.remember(kept)
