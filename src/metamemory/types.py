@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # PIL is a core dependency, but keep import time low for the CLI
     from PIL.Image import Image
 
-    from .agent.trace import Trace
+    from .trace import Trace
 
 
 @dataclass(frozen=True)
@@ -152,7 +152,7 @@ class RouteStart:
 class Answer:
     """The result of a question: a position (or None with a ``reason``), evidence, route and trace.
 
-    ``trace`` is the typed :class:`metamemory.agent.trace.Trace` of what the planner did (steps,
+    ``trace`` is the typed :class:`metamemory.trace.Trace` of what the planner did (steps,
     tool calls with their typed results, model calls, tokens, timings); ``to_json()`` serialises it.
     """
 

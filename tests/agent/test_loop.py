@@ -17,11 +17,11 @@ from metamemory.agent.loop import (
     final_answer_tool,
     run_agent,
 )
-from metamemory.agent.trace import Trace
 from metamemory.backends.base import ChatReply, ToolCall
 from metamemory.backends.fake import ScriptedLLM
 from metamemory.errors import MalformedReplyError
 from metamemory.tools.base import Tool, ToolError
+from metamemory.trace import Trace
 
 # ---------------------------------------------------------------------------------------------
 # fakes

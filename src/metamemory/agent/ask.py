@@ -15,10 +15,10 @@ from ..tools.context import ToolContext
 from ..tools.mi import mi_tool
 from ..tools.srr import srr_tool
 from ..tools.ssr import semantic_retrieval, ssr_tool
+from ..trace import Trace
 from ..types import Answer, Evidence, RouteStart
 from .parse import parse_question
 from .planner import RulePlanner
-from .trace import Trace
 
 if TYPE_CHECKING:
     from ..backends.base import LLM, VLM

@@ -20,7 +20,7 @@ from ..errors import MalformedReplyError, MetamemoryError
 from ..prompts import load_prompt
 from ..tools.base import Tool, ToolError
 from ..tools.schema import check_arguments
-from .trace import ModelCallRecord, ToolCallRecord, Trace
+from ..trace import ModelCallRecord, ToolCallRecord, Trace
 
 FINAL_ANSWER = "final_answer"
 

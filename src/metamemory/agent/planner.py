@@ -28,9 +28,9 @@ from ..tools.results import Candidate, MiResult
 from ..tools.srr import range_retrieval
 from ..tools.ssr import semantic_retrieval
 from ..topomap import bearing_deg
+from ..trace import Trace
 from .parse import ParsedQuestion, parse_question
 from .scoring import CORROBORATING_MATCH, Scored, score, tier
-from .trace import Trace
 
 #: the radius (m) within which SRR looks for a nearer one than the best found: the nearest verified
 #: candidate's distance, kept between these bounds
@@ -431,6 +431,6 @@ def _explain(best: Scored, target: str) -> str:
 
 
 def _dumps(value: Any) -> str:
-    from .trace import dumps
+    from ..trace import dumps
 
     return dumps(value)

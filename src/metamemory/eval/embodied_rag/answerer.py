@@ -8,10 +8,10 @@ from collections import OrderedDict
 from typing import TYPE_CHECKING, Any
 
 from ...agent.parse import parse_question
-from ...agent.trace import Trace
 from ...backends.base import parse_json_object
 from ...errors import MalformedReplyError, MetamemoryError
 from ...prompts import load_prompt
+from ...trace import Trace
 from ...types import Answer, MemoryRecord
 from ..common import all_records, embeddings_of, evidence_of
 from .forest import Forest, ForestError, Node, Summarizer, build_forest, extractive_summary

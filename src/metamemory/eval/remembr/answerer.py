@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ...agent.trace import Trace
 from ...prompts import load_prompt
+from ...trace import Trace
 from ...types import Answer
 from ..common import evidence_of
 from .rules import RemembrRules

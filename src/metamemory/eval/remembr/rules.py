@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ...agent.parse import ParsedQuestion, parse_question
-from ...agent.trace import Trace
+from ...trace import Trace
 from ...types import MemoryRecord
 from ..common import coverage, direction_vector, segment_distance
 from .tools import RULE_K, Hit, RemembrTools
