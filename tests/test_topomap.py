@@ -166,6 +166,15 @@ def test_unreachable_components_give_none():
     assert np.isinf(dist[10:]).all() and np.isfinite(dist[:10]).all()
 
 
+def test_points_too_far_apart_for_any_edge_build_an_empty_graph():
+    # a memory of isolated sightings (no two within joining distance) is valid: every node is its
+    # own component, a path exists only from a node to itself
+    xy = np.c_[np.arange(5.0) * 500.0, np.zeros(5)]
+    tm = TopoMap.build([f"x{i}" for i in range(5)], xy, np.arange(5.0), ["A"] * 5)
+    assert tm.shortest_path((0, 0), (500, 0)) is None
+    assert tm.shortest_path((0, 0), (0, 0)).length == pytest.approx(0.0)
+
+
 def test_off_graph_landmark_is_joined_to_its_nearest_node():
     tm = line_map()
     route = tm.shortest_path((10.2, 3.0), (30.0, -4.0))

@@ -1,9 +1,11 @@
 """Local questions: the place where several named things are seen together.
 
 "Which room has a red chair, a locker and a plant?", "I see a sofa, a printer and a blue bin.
-Where am I?". Candidate places are the verified SSR hits of every thing; at each (up to
-``MAX_PLACES``), SRR looks for the things not yet surely seen there, so a thing a caption dropped
-is still found by the check of a neighbouring memory. A place scores by (how surely each thing is
+Where am I?". Candidate places are the verified SSR hits of every thing, plus the memories whose
+captions name several of the things (one SSR over the whole list: a common thing's own top hits may
+all lie elsewhere); at each (up to ``MAX_PLACES`` + ``JOINT_PLACES``), SRR looks for the things not
+yet surely seen there, so a thing a caption dropped is still found by the check of a neighbouring
+memory. A place scores by (how surely each thing is
 there, summed — see :func:`strength`; the most of them one memory shows together; distinct things;
 semantic match); the answer is the mean position of the best place's support.
 """
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -28,6 +31,10 @@ PLACE_RADIUS = 4.5
 MAX_PLACES = 8
 #: memories SRR checks around a candidate place for each thing not yet seen there
 SRR_K = 6
+#: memories the one SSR over the whole list retrieves, and how many of those naming two or more of
+#: the things become extra candidate places
+JOINT_K = 10
+JOINT_PLACES = 3
 
 Support = dict[int, tuple[Candidate, int, float]]  # thing index -> (memory, support 1..2, semantic)
 Evidence = list[tuple[int, Candidate, int, float]]  # (thing, memory, support, semantic)
@@ -83,9 +90,13 @@ def answer_local(planner: RulePlanner, q: ParsedQuestion) -> PlanResult:
     for _, c, _, _ in sorted(evidence, key=lambda e: rank(e[1].position, near(e[1].position)), reverse=True):
         if all(math.dist(c.position, p.position) > PLACE_RADIUS / 2 for p in places):
             places.append(c)
+    places = places[:MAX_PLACES]
+    for c in _joint_places(planner, things, together):
+        if all(math.dist(c.position, p.position) > PLACE_RADIUS / 2 for p in places):
+            places.append(c)
     best: tuple[tuple[float, int, int, float], Support] = ((-1.0, 0, 0, 0.0), {})
     considered = []
-    for place in places[:MAX_PLACES]:
+    for place in places:
         centre = place.position
         for i, thing in enumerate(things):
             if strength(evidence, i, centre) < 2.0:  # look around for what is missing or unsure
@@ -109,6 +120,16 @@ def answer_local(planner: RulePlanner, q: ParsedQuestion) -> PlanResult:
     y = float(np.mean([c.y for c, _, _ in members.values()]))
     ids = list(dict.fromkeys(c.id for c, _, _ in members.values()))
     return PlanResult((x, y), ids, f"{count} of {len(things)} things verified within {PLACE_RADIUS} m")
+
+
+def _joint_places(planner: RulePlanner, things: list[str], together: Callable[[Candidate], int]) -> list[Candidate]:
+    """Memories whose captions name two or more of ``things``, from one unchecked SSR over the
+    whole list (BM25 and the embedding both favour a caption naming more of them), most named first."""
+    if len(things) < 2:
+        return []
+    hits = planner.lookup(", ".join(things), k=JOINT_K)
+    named = [(together(c), -n, c) for n, c in enumerate(hits)]
+    return [c for count, _, c in sorted(named, key=lambda t: t[:2], reverse=True) if count >= 2][:JOINT_PLACES]
 
 
 def _supported(

@@ -111,6 +111,10 @@ class RulePlanner:
     def ssr(self, target: str, k: int | None = None) -> list[Candidate]:
         return list(self._call("ssr", semantic_retrieval, target=target, k=k or self.k).candidates)
 
+    def lookup(self, target: str, k: int | None = None) -> list[Candidate]:
+        """SSR without checking the hits: candidate places to look around, not answers."""
+        return list(self._call("ssr", semantic_retrieval, target=target, k=k or self.k, check=False).candidates)
+
     def srr(self, x: float, y: float, radius: float, target: str, k: int | None = None) -> list[Candidate]:
         if "srr" not in self.tools:  # the no-SRR ablation
             return []

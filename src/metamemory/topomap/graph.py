@@ -87,7 +87,8 @@ def make_graph(xy: np.ndarray, times: np.ndarray, rec: np.ndarray, knn: np.ndarr
     j = np.concatenate([kj, cj])
     lo, hi = np.minimum(i, j), np.maximum(i, j)
     key = np.sort(lo * n + hi)  # sort + diff: much faster than np.unique's hashing here
-    key = key[np.r_[True, key[1:] != key[:-1]]]
+    if key.size:  # no edges at all (every node isolated) is a valid, empty graph
+        key = key[np.r_[True, key[1:] != key[:-1]]]
     lo, hi = key // n, key % n
     w = np.maximum(dist(xy[lo], xy[hi]), MIN_WEIGHT)
     return csr_matrix(
