@@ -39,6 +39,7 @@ from metamemory.eval.metrics import error_stats
 from metamemory.eval.results import COMPACT_FILE, write_run_outputs
 from metamemory.eval.rows import row_error
 from metamemory.eval.runner import Suite, run_eval
+from metamemory.redact import redact_argv
 
 METHODS = "meta-memory,no-srr,no-mi,remembr,embodied-rag"
 
@@ -118,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         suites.append(Suite(seq, cases, memdir))
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     rows = run_eval(suites, methods, [0], args.out, lambda seed, memory: (None, None), progress=not args.no_progress)
-    command = "python benchmarks/navqa.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    command = "python benchmarks/navqa.py " + " ".join(shlex.quote(a) for a in redact_argv(argv or sys.argv[1:]))
     report = write_run_outputs(args.out, rows, methods=methods, command=command, seconds=time.perf_counter() - started)
     strip_dataset_text(args.out / COMPACT_FILE)
     table = errors_table(rows, methods, list(files))

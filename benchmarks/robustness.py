@@ -45,6 +45,7 @@ from metamemory.eval.report import methods_table, sequences_table
 from metamemory.eval.rows import row_error
 from metamemory.eval.runner import RESULTS_FILE, Suite, load_rows, run_eval
 from metamemory.models import open_models
+from metamemory.redact import redact_argv
 from metamemory.sim.build import build_sim_memory
 from metamemory.sim.record import ensure_sim_world
 from metamemory.sim.world import load_world
@@ -249,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     compact = [{k: v for k, v in r.items() if k != "trace"} for r in rows]
     (args.out / "results-compact.jsonl").write_text("".join(json.dumps(r) + "\n" for r in compact))
-    command = "python benchmarks/robustness.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    command = "python benchmarks/robustness.py " + " ".join(shlex.quote(a) for a in redact_argv(argv or sys.argv[1:]))
     report = write_report(rows, args.out, methods, command, time.perf_counter() - started)
     write_failures(rows, args.out, methods)
     print(report.read_text())

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import MetamemoryError
+from .redact import register_secret
 
 DEFAULT_EMBEDDER = "st:all-MiniLM-L6-v2"
 
@@ -92,4 +93,5 @@ def load_settings(config_file: str | os.PathLike[str] | None = None, **flags: An
             raise TypeError(f"unknown setting {key!r}")
         if value is not None:
             setattr(settings, key, value)
+    register_secret(settings.api_key)  # masked in every report, log and trace from now on
     return settings

@@ -21,6 +21,7 @@ from .categories import CATEGORIES
 from .eval.base import Case
 from .eval.metrics import summarize
 from .eval.rows import ResultRow, row_error
+from .redact import scrub
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +85,7 @@ def run_demo(
         result.timings["answer"] = time.perf_counter() - t
         overview = write_trajectory_map(memory, out / "memory-map.png")
     result.summary = summarize({**r, "error": row_error(r)} for r in result.rows)
-    (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in result.rows))
+    (out / "results.jsonl").write_text(scrub("".join(json.dumps(r) + "\n" for r in result.rows)))
     result.report = write_report(result, overview)
     return result
 
@@ -144,5 +145,5 @@ Timings: {timings}.</p>
 <table><tr><th>id</th><th>category</th><th>question</th><th>truth</th><th>answer</th><th>error</th>
 <th>reasoning</th><th>cognitive map</th></tr>{"".join(rows)}</table></body></html>"""
     path = out / "report.html"
-    path.write_text(page, encoding="utf-8")
+    path.write_text(scrub(page), encoding="utf-8")
     return path

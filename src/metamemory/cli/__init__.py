@@ -12,17 +12,27 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from ..errors import MetamemoryError
+from ..redact import install_log_filter, redact_argv, register_secret, scrub, secrets_in_argv
 from .ask import add_ask, add_route, cmd_ask, cmd_route, format_answer
 from .build import add_build, cmd_build
 from .common import EPILOG, add_backend_flags, backend_settings, log
 from .demo import add_demo, cmd_demo
 from .evaluate import add_eval, cmd_eval
 from .inspect import add_inspect, cmd_inspect
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with registered secrets masked in its usage errors ("unrecognized arguments: …"
+    would otherwise echo an API key to the terminal and to any log that captures it)."""
+
+    def error(self, message: str) -> NoReturn:
+        super().error(scrub(message))
 
 
 def add_sim(sub: argparse._SubParsersAction) -> None:
@@ -50,7 +60,7 @@ COMMANDS = [add_build, add_inspect, add_ask, add_route, add_sim, add_eval, add_d
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="metamemory",
         description="A semantic-spatial memory for robots: build a memory from a recording, then ask "
         "where things are and get a position, the evidence and a route (Meta-Memory).",
@@ -69,10 +79,14 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
+    for secret in secrets_in_argv(argv):
+        register_secret(secret)
     args = parser.parse_args(argv)
-    args.argv = argv  # what was asked, for reports that say how to reproduce them
+    register_secret(os.environ.get("OPENAI_API_KEY"))
+    args.argv = redact_argv(argv)  # what was asked, for reports that say how to reproduce them
     level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
     logging.basicConfig(level=level, format="metamemory: %(message)s")
+    install_log_filter()
     logging.captureWarnings(True)
     if not args.verbose:  # libraries' own progress chatter
         for noisy in ("sentence_transformers", "httpx", "transformers"):
@@ -83,7 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except MetamemoryError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {scrub(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

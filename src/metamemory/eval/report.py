@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..categories import CATEGORIES
+from ..redact import scrub
 from .metrics import error_stats, success_rate
 from .rows import row_error
 
@@ -175,5 +176,5 @@ def write_report(
             sweep_table(sweep_rows, sweep_methods),
         ]
     path = out_dir / "report.md"
-    path.write_text("\n".join(parts) + "\n", encoding="utf-8")
+    path.write_text(scrub("\n".join(parts) + "\n"), encoding="utf-8")
     return path

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..redact import scrub
 from .report import write_report
 
 COMPACT_FILE = "results-compact.jsonl"
@@ -23,7 +24,7 @@ def write_compact(out: Path, rows: list[dict[str, Any]]) -> Path:
     """Write the rows without their traces to ``out/results-compact.jsonl``."""
     compact = [{k: v for k, v in r.items() if k != "trace"} for r in rows]
     path = out / COMPACT_FILE
-    path.write_text("".join(json.dumps(r) + "\n" for r in compact))
+    path.write_text(scrub("".join(json.dumps(r) + "\n" for r in compact)))
     return path
 
 

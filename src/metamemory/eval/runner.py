@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..redact import scrub
 from .base import Case, MethodConfig
 from .methods import make_method
 from .rows import ResultRow
@@ -90,7 +91,7 @@ def run_eval(
                             if key in done:
                                 continue
                             row = answer_row(method, case, memory, seed, suite.name)
-                            out.write(json.dumps(row, default=_jsonable) + "\n")
+                            out.write(scrub(json.dumps(row, default=_jsonable)) + "\n")
                             out.flush()
                             rows.append(row)
                             done.add(key)
