@@ -423,8 +423,10 @@ def test_a_file_open_in_another_process_is_refused(tmp_path):
     )
     try:
         assert child.stdout.readline().strip() == "ready", child.stderr.read()
-        with pytest.raises(StoreError, match="another process"):
+        with pytest.raises(StoreError, match="another process") as refused:
             MilvusStore(path, DIM)
+        # it says what to do today, and names no command that does not exist
+        assert "--store-uri" in str(refused.value) and "metamemory serve" not in str(refused.value)
     finally:
         child.communicate("\n", timeout=30)
     assert child.returncode == 0  # also: no warning at import (PYTHONWARNINGS=error)

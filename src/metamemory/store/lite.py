@@ -174,8 +174,10 @@ def lite_open_error(path: Path, text: str) -> StoreError:
 
 def busy(path: Path) -> StoreError:
     return StoreError(
-        f"{path} is open in another process (e.g. a running build or `metamemory serve`); "
-        "Milvus Lite lets one process at a time use a memory: wait for it to finish or stop it"
+        f"{path} is open in another process (a running build, ask or eval); Milvus Lite lets one "
+        "process at a time use a memory file: wait for that process to finish or stop it. To share "
+        "one memory between processes, build it into a Milvus server instead "
+        "(`metamemory build ... --store-uri http://HOST:19530`)"
     )
 
 
