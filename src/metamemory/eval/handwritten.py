@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .. import jsonio
 from ..errors import MetamemoryError
 from .base import Case
 from .metrics import planar_error
@@ -82,7 +83,7 @@ def load_suite(path: str | Path) -> HandSuite:
     """Read ``suite.json`` and check its shape; a :class:`SuiteError` says which entry is wrong."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = jsonio.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise SuiteError(f"{path}: no such suite file") from None
     except json.JSONDecodeError as exc:
