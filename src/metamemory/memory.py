@@ -48,13 +48,16 @@ class Memory(MemoryDir):
         *,
         vlm: VLM | str | None = None,
         embedder: Embedder | str | None = None,
-        segment_seconds: float = 3.0,
+        segment_seconds: float | None = None,
         progress: bool = False,
+        rebuild: bool = False,
         **reader_options: Any,
     ) -> tuple[Memory, BuildStats]:
         """Build (or resume) the memory at ``root`` from ``recording`` and return it opened, with
-        what the build did. ``vlm`` / ``embedder`` are backends or ``provider:model`` names (the
-        embedder defaults to the bundled MiniLM); a captions file needs no VLM."""
+        what the build did (``stats.complete`` is False when some segments failed; a re-run retries
+        them). ``vlm`` / ``embedder`` are backends or ``provider:model`` names (the embedder
+        defaults to the bundled MiniLM); a captions file needs no VLM. ``segment_seconds`` defaults
+        to the memory's own (3 for a new one); ``rebuild`` deletes the stored segments first."""
         from .backends.registry import resolve
         from .building.pipeline import build_memory
         from .config import DEFAULT_EMBEDDER
@@ -65,7 +68,9 @@ class Memory(MemoryDir):
         model = resolve("vlm", vlm) if isinstance(vlm, str) else vlm
         memory = cls.create(root, emb.name, emb.dimension, embedder=emb)
         try:
-            stats = build_memory(rec, memory, model, emb, seconds=segment_seconds, progress=progress)
+            stats = build_memory(
+                rec, memory, model, emb, seconds=segment_seconds, progress=progress, rebuild=rebuild
+            )
         except BaseException:
             memory.close()
             raise

@@ -9,13 +9,36 @@ is built on top of it.
 ::
 
     MEMDIR/
-      memory.json     {"format_version", "embedder": {"name", "dimension"}, "store_uri", "recordings"}
+      memory.json     {"format_version", "embedder": {"name", "dimension"}, "store_uri", "recordings",
+                       "segmenting": {"segment_seconds"}, "info"}
       milvus.db       the Milvus Lite file (absent when store_uri points at a Milvus server)
       images/         one 2x2 tiled JPEG per segment, <segment id>.jpg
       topomap.npz     the cached topological map over the stored positions (rebuilt when stale)
+      caption_words.json  cached caption statistics (tools.context; rebuilt when stale)
 
 Opening a memory with another embedder than the one it was built with fails: the vectors would
-be meaningless.
+be meaningless. One memory holds one segmentation: ``segmenting`` records the segment length its
+segments were cut with (a memory written before it was recorded takes the length its recordings
+list, or that of the first build that touches it), and the build refuses another.
+
+What opening a memory checks, and what it does not
+--------------------------------------------------
+
+Detected, each as one :class:`DamagedMemoryError` (or :class:`MemoryMismatchError`) saying what to do:
+
+- ``memory.json`` that is not UTF-8, not JSON, or JSON of the wrong shape (:mod:`.memory_meta`);
+- a ``store_uri`` that points outside the directory (nothing is created there);
+- a store holding *fewer* memories than ``memory.json`` records as stored: a Lite file deleted,
+  truncated, replaced by an older copy or emptied, or a server collection dropped. It is checked
+  when the store is first opened (one count query); the cure is ``build --rebuild`` or restoring
+  the file. More memories than recorded is normal: a build that was killed before it could
+  record its progress;
+- a Lite file whose SQLite structure is damaged (``PRAGMA quick_check`` in :mod:`.store.lite`).
+
+Not detected: bytes overwritten *inside* the Milvus file's row data (a position, a time or a
+caption changed in place) while its SQLite structure stays valid, a store that holds the right
+number of *other* memories (e.g. another memory's file copied in), and tile images that were
+changed or deleted (a missing image reads as no image). There is no per-segment checksum.
 """
 
 from __future__ import annotations
@@ -23,21 +46,48 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Self
 
 from .errors import MemoryMismatchError, MetamemoryError
+from .memory_meta import (
+    FORMAT_VERSION,
+    IN_PROCESS_PREFIX,
+    SERVER_PREFIXES,
+    DamagedMemoryError,
+    check_store_uri,
+    read_meta,
+)
 
 if TYPE_CHECKING:
     from .backends.base import Embedder
     from .store.base import MemoryStore
     from .topomap import TopoMap
 
-FORMAT_VERSION = 1
 META_FILE = "memory.json"
 IMAGES_DIR = "images"
 DEFAULT_STORE_FILE = "milvus.db"
 TOPOMAP_FILE = "topomap.npz"
+#: files derived from the stored segments, deleted with them (caption_words.json is
+#: tools.context's STATS_FILE, named here because this module owns the layout)
+CACHE_FILES = (TOPOMAP_FILE, "caption_words.json")
+#: what an atomic write leaves behind when the process dies between writing and renaming
+TEMPORARY_FILES = ((IMAGES_DIR, ".tile.*.jpg"), (".", ".memory.*.json"), (".", ".caption_words.*.json"))
+#: how old a temporary file of a memory on a shared server must be before a build removes it
+#: (another build may be writing it; a Lite file's lock rules that out)
+SHARED_TEMPORARY_AGE = 600.0
+
+__all__ = [
+    "CACHE_FILES",
+    "DEFAULT_STORE_FILE",
+    "FORMAT_VERSION",
+    "IMAGES_DIR",
+    "META_FILE",
+    "TOPOMAP_FILE",
+    "DamagedMemoryError",
+    "MemoryDir",
+]
 
 
 class MemoryDir:
@@ -73,11 +123,13 @@ class MemoryDir:
             return memory
         if root.exists() and not root.is_dir():
             raise MetamemoryError(f"{root} exists and is not a directory; choose another --memory")
+        uri = store_uri or DEFAULT_STORE_FILE
+        check_store_uri(root, uri, "--store-uri")  # before anything is written
         (root / IMAGES_DIR).mkdir(parents=True, exist_ok=True)
         meta = {
             "format_version": FORMAT_VERSION,
             "embedder": {"name": embedder_name, "dimension": int(dimension)},
-            "store_uri": store_uri or DEFAULT_STORE_FILE,
+            "store_uri": uri,
             "recordings": {},
         }
         memory = cls(root, meta, embedder)
@@ -99,17 +151,8 @@ class MemoryDir:
                 f"{root} is not a metamemory memory (no {META_FILE}); build one with "
                 f"`metamemory build RECORDING --memory {root}`"
             )
-        try:
-            meta = json.loads(meta_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise MetamemoryError(
-                f"{meta_path} is unreadable ({exc}); the memory directory is damaged"
-            ) from exc
-        version = meta.get("format_version")
-        if version != FORMAT_VERSION:
-            raise MemoryMismatchError(
-                f"{root} has format version {version}; this metamemory reads version {FORMAT_VERSION}"
-            )
+        meta = read_meta(meta_path)
+        check_store_uri(root, meta["store_uri"], str(meta_path))
         built_with = meta["embedder"]["name"]
         wanted = embedder_name or (embedder.name if embedder is not None else None)
         if wanted is not None and wanted != built_with:
@@ -125,9 +168,13 @@ class MemoryDir:
         """Write memory.json atomically (a crash never leaves a half-written file)."""
         self.root.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=self.root, prefix=".memory.", suffix=".json")
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(self.meta, fh, indent=2, sort_keys=True)
-        os.replace(tmp, self.root / META_FILE)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                json.dump(self.meta, fh, indent=2, sort_keys=True)
+            os.replace(tmp, self.root / META_FILE)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
 
     @property
     def embedder_name(self) -> str:
@@ -140,11 +187,15 @@ class MemoryDir:
     @property
     def store_uri(self) -> str:
         """A Milvus server URI or ``memory://`` (an in-process store, for tests) as given, or the Lite
-        file resolved inside the memory directory."""
+        file resolved inside the memory directory (a file anywhere else is refused)."""
+        return check_store_uri(self.root, self.meta["store_uri"], str(self.root / META_FILE))
+
+    def _lite_file(self) -> Path | None:
+        """The Lite file when the store is one (inside the directory), else None."""
         uri = self.meta["store_uri"]
-        if uri.startswith(("http://", "https://", "tcp://", "grpc://", "unix:", "memory://")):
-            return uri
-        return str((self.root / uri).resolve())
+        if uri.lower().startswith((*SERVER_PREFIXES, IN_PROCESS_PREFIX)):
+            return None
+        return Path(self.store_uri)
 
     def image_path(self, relative: str) -> Path | None:
         return (self.root / relative) if relative else None
@@ -153,11 +204,50 @@ class MemoryDir:
 
     @property
     def store(self) -> MemoryStore:
+        """The store, opened on first use and checked against what memory.json records."""
         if self._store is None:
-            from .store import open_store
-
-            self._store = open_store(self.store_uri, self.dimension)
+            self._check_store_file()
+            store = self._open_store()
+            try:
+                self._check_store_count(store)
+            except BaseException:
+                store.close()
+                raise
+            self._store = store
         return self._store
+
+    def _open_store(self) -> MemoryStore:
+        from .store import open_store
+
+        return open_store(self.store_uri, self.dimension)
+
+    def stored_count(self) -> int:
+        """How many segments memory.json records as stored (the sum over its recordings)."""
+        return sum(int(r.get("segments_stored", 0)) for r in self.recordings().values())
+
+    def _damaged_store(self, what: str) -> DamagedMemoryError:
+        return DamagedMemoryError(
+            f"{self.root}: {META_FILE} records {self.stored_count()} stored segments but {what}; restore "
+            f"the store from a backup, or rebuild the memory: `metamemory build RECORDING --memory "
+            f"{self.root} --rebuild` (then build its other recordings again)"
+        )
+
+    def _check_store_file(self) -> None:
+        # before opening: opening a missing or empty Lite file would quietly create a fresh one
+        path = self._lite_file()
+        if path is None or self.stored_count() == 0:
+            return
+        if not path.exists():
+            raise self._damaged_store(f"the store file {path} is missing")
+        if path.is_file() and path.stat().st_size == 0:
+            raise self._damaged_store(f"the store file {path} is empty (0 bytes)")
+
+    def _check_store_count(self, store: MemoryStore) -> None:
+        expected = self.stored_count()
+        if expected and self.meta["store_uri"].lower().startswith(IN_PROCESS_PREFIX):
+            return  # an in-process store starts empty by design
+        if expected and (count := store.count()) < expected:
+            raise self._damaged_store(f"the store {self.store_uri} holds only {count}")
 
     @property
     def embedder(self) -> Embedder:
@@ -195,20 +285,53 @@ class MemoryDir:
         """Each recording's id and what was recorded of its build (path, format, segmenting, progress)."""
         return dict(self.meta.get("recordings", {}))
 
-    def add_recording(self, recording_id: str, path: str | os.PathLike[str], format: str, segment_seconds: float) -> None:
-        """Record that ``recording_id`` is being built from ``path`` (saved at once: a crash keeps it)."""
-        self.meta.setdefault("recordings", {})[recording_id] = {
-            "path": str(Path(path).resolve()),
-            "format": format,
-            "segment_seconds": segment_seconds,
-        }
+    def add_recording(
+        self,
+        recording_id: str,
+        path: str | os.PathLike[str],
+        format: str,
+        segment_seconds: float,
+        **facts: Any,
+    ) -> None:
+        """Record that ``recording_id`` is being built from ``path`` (saved at once: a crash keeps it).
+
+        What an earlier build recorded of it (its progress, its ``facts``) is kept unless given again.
+        """
+        entry = self.meta.setdefault("recordings", {}).setdefault(recording_id, {})
+        entry.update(path=str(Path(path).resolve()), format=format, segment_seconds=segment_seconds, **facts)
         self.save_meta()
 
-    def finish_recording(self, recording_id: str, segments_stored: int, complete: bool) -> None:
+    def update_recording(self, recording_id: str, **facts: Any) -> None:
+        """Record facts learnt during the build of ``recording_id`` (e.g. the time its bins start at)."""
+        self.meta.setdefault("recordings", {}).setdefault(recording_id, {}).update(facts)
+        self.save_meta()
+
+    def finish_recording(self, recording_id: str, segments_stored: int, complete: bool, **facts: Any) -> None:
         """Record how far the build of ``recording_id`` got."""
         entry = self.meta.setdefault("recordings", {}).setdefault(recording_id, {})
+        entry.update(facts)
         entry["segments_stored"] = int(segments_stored)
         entry["complete"] = bool(complete)
+        self.save_meta()
+
+    @property
+    def segment_seconds(self) -> float | None:
+        """The segment length this memory's segments were cut with, or None if nothing says yet.
+
+        A memory written before ``segmenting`` was recorded takes it from its recordings when they
+        agree (captions recordings are not cut, so they do not count)."""
+        recorded = self.meta.get("segmenting", {}).get("segment_seconds")
+        if recorded is not None:
+            return float(recorded)
+        used = {
+            float(r["segment_seconds"])
+            for r in self.recordings().values()
+            if r.get("format") != "captions" and isinstance(r.get("segment_seconds"), int | float)
+        }
+        return used.pop() if len(used) == 1 else None
+
+    def set_segment_seconds(self, seconds: float) -> None:
+        self.meta["segmenting"] = {"segment_seconds": float(seconds)}
         self.save_meta()
 
     def info(self) -> dict[str, Any]:
@@ -217,10 +340,69 @@ class MemoryDir:
 
     def set_info(self, key: str, value: Any) -> None:
         """Keep a fact about how the memory was made (e.g. the simulated captioner's drop rate)."""
-        if key in ("format_version", "embedder", "store_uri", "recordings"):
+        if key in ("format_version", "embedder", "store_uri", "recordings", "segmenting"):
             raise MetamemoryError(f"{key!r} is part of the memory's layout; it cannot be set as info")
         self.meta.setdefault("info", {})[key] = value
         self.save_meta()
+
+    # ---- maintenance ----------------------------------------------------------------------
+
+    def clear(self) -> None:
+        """Delete every stored segment, its tile image and the caches built from them, and forget
+        the recordings and the segmenting; the embedder and store_uri stay (``build --rebuild``).
+
+        Works on a damaged store too: a Lite file is deleted rather than opened. The order keeps a
+        crash detectable: store first (then memory.json still records segments the store lacks, so
+        the next open refuses and asks for --rebuild again), memory.json last."""
+        self.close()
+        path = self._lite_file()
+        if path is not None:
+            self._check_not_in_use(path)
+            path.unlink(missing_ok=True)
+        else:
+            store = self._open_store()
+            try:
+                store.delete(store.positions()[0])
+            finally:
+                store.close()
+        for name in CACHE_FILES:
+            (self.root / name).unlink(missing_ok=True)
+        images = self.root / IMAGES_DIR
+        if images.is_dir():
+            for f in images.glob("*.jpg"):
+                f.unlink(missing_ok=True)
+        self.remove_temporary_files()
+        self._topomap, self._topomap_count = None, -1
+        self.meta["recordings"] = {}
+        self.meta.pop("segmenting", None)
+        self.save_meta()
+
+    def _check_not_in_use(self, path: Path) -> None:
+        from .store import lite
+
+        if str(path) in lite._LITE or (path.exists() and lite.locked_elsewhere(path)):
+            raise lite.busy(path)
+
+    def remove_temporary_files(self, min_age: float = 0.0) -> int:
+        """Delete what killed atomic writes left behind (``.tile.*.jpg``, ``.memory.*.json``), those
+        at least ``min_age`` seconds old; returns how many. Call it only while no other process
+        writes this memory (a Lite file's lock guarantees that)."""
+        removed = 0
+        now = time.time()
+        for folder, pattern in TEMPORARY_FILES:
+            for f in (self.root / folder).glob(pattern):
+                try:
+                    if now - f.stat().st_mtime >= min_age:
+                        f.unlink()
+                        removed += 1
+                except FileNotFoundError:
+                    pass  # its writer renamed it meanwhile
+        return removed
+
+    @property
+    def shared(self) -> bool:
+        """Whether other processes may write this memory at the same time (a server store)."""
+        return self._lite_file() is None and not self.meta["store_uri"].lower().startswith(IN_PROCESS_PREFIX)
 
     def close(self) -> None:
         if self._store is not None:

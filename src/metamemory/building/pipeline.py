@@ -3,13 +3,24 @@
 Resumable by construction: segment ids derive from the recording id and the segment index, the
 pipeline asks the store which ids it already holds and skips them, and each batch is written to
 the store only once its tiles are on disk. Killing the build (Ctrl-C or SIGKILL) loses at most the
-batch in flight; a re-run finishes the rest with no duplicates (the store upserts by id).
+batch in flight; a re-run finishes the rest with no duplicates (the store upserts by id). What a
+build may resume or must refuse (other settings, a recording that grew) is :mod:`.resume`'s.
+
+A build is complete only when every segment it cut was stored. A segment whose caption request
+failed (a :class:`~metamemory.errors.MetamemoryError` from the VLM: endpoint down, bad reply), whose
+caption came back empty, whose embedding failed or none of whose frames could be decoded is
+counted as failed, with the first error kept; the build goes on, stores the rest and records the
+recording as incomplete, so a re-run retries just the missing segments. After
+:data:`MAX_FAILURES_IN_A_ROW` model failures in a row it stops early (the endpoint is down; no
+point sending the rest). Any other exception is a bug: it propagates, and the recording stays
+incomplete too.
 
 Model requests run ``concurrency`` at a time in a thread pool; the embedder runs once per batch.
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import time
@@ -21,9 +32,10 @@ from itertools import islice
 from typing import TYPE_CHECKING, Any
 
 from ..backends.base import CaptionRequest
-from ..errors import MetamemoryError
-from ..memory_dir import IMAGES_DIR
+from ..errors import MetamemoryError, UnreadableFrameError
+from ..memory_dir import IMAGES_DIR, SHARED_TEMPORARY_AGE
 from ..types import MemoryRecord, Segment
+from .resume import BuildPlan, check_origin, plan_build
 from .tiling import load_tile_frames, save_jpeg, tile_images
 
 if TYPE_CHECKING:
@@ -32,6 +44,15 @@ if TYPE_CHECKING:
     from ..recordings.base import Recording
 
 log = logging.getLogger(__name__)
+
+#: model failures in a row after which a build stops (the rest would fail the same way)
+MAX_FAILURES_IN_A_ROW = 32
+#: how much of an error's text a build report quotes
+ERROR_CHARS = 200
+
+
+class BuildIncompleteError(MetamemoryError):
+    """A build stored fewer segments than it cut (the stored ones are kept; a re-run retries)."""
 
 
 @dataclass
@@ -42,14 +63,45 @@ class BuildStats:
     unreadable_frames: int = 0
     #: segments none of whose frames could be decoded (not stored)
     skipped_segments: int = 0
+    #: segments that could not be stored (failed caption, embedding, or no readable frame)
+    failed: int = 0
+    #: the first failure's text, shortened
+    first_error: str = ""
+    #: stopped after MAX_FAILURES_IN_A_ROW model failures in a row: the rest was not tried
+    stopped_early: bool = False
     seconds: float = 0.0
     interrupted: bool = False
     timings: dict[str, float] = field(
         default_factory=lambda: {"tile": 0.0, "caption": 0.0, "embed": 0.0, "store": 0.0}
     )
 
+    @property
+    def complete(self) -> bool:
+        """Every segment of the recording is stored."""
+        return not (self.failed or self.stopped_early or self.interrupted)
+
+    def failure_message(self, recording: str) -> str:
+        """One line on what failed and what to do (empty for a complete build)."""
+        if self.complete or self.interrupted:
+            return ""
+        tried = self.added + self.already_stored + self.failed
+        what = f"{self.failed} of {tried} segments failed"
+        if self.stopped_early:
+            what += f", then the build stopped after {MAX_FAILURES_IN_A_ROW} failures in a row (the rest was not tried)"
+        return (
+            f"build of {recording} incomplete: {what}; first error: {self.first_error}. The "
+            f"{self.added + self.already_stored} stored segments are kept; fix the cause and re-run the "
+            "same command to retry the missing ones"
+        )
+
+    def fail(self, count: int, error: str) -> None:
+        self.failed += count
+        if not self.first_error:
+            text = " ".join(error.split())
+            self.first_error = text if len(text) <= ERROR_CHARS else text[: ERROR_CHARS - 3] + "..."
+
     def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        return {**asdict(self), "complete": self.complete}
 
 
 @dataclass
@@ -58,6 +110,10 @@ class _Prepared:
     caption: str
     image_path: str
     unreadable: int
+    #: why the segment cannot be stored ("" when it can)
+    error: str = ""
+    #: the error came from a model (counts towards stopping early)
+    model_error: bool = False
 
 
 def _batches(items: Iterator[Segment], size: int) -> Iterator[list[Segment]]:
@@ -71,28 +127,35 @@ def build_memory(
     vlm: VLM | None,
     embedder: Embedder,
     *,
-    seconds: float = 3.0,
+    seconds: float | None = None,
     concurrency: int = 4,
     batch_size: int = 32,
     progress: bool | Callable[[int], None] = True,
+    rebuild: bool = False,
 ) -> BuildStats:
-    """Build (or resume building) ``memory`` from ``recording``. Returns what was done.
+    """Build (or resume building) ``memory`` from ``recording``. Returns what was done; check
+    ``stats.complete`` (a failed segment does not raise, see the module docstring).
 
-    ``vlm`` may be None only for caption-only recordings (a captions file).
+    ``vlm`` may be None only for caption-only recordings (a captions file). ``seconds`` None takes
+    the memory's own segment length (3 s for a new memory); another than the memory's raises
+    :class:`~.resume.SettingsMismatchError` unless ``rebuild`` (which first deletes every stored
+    segment of the memory).
     """
     stats = BuildStats()
     started = time.perf_counter()
-    store = memory.store
-    bar = _progress_bar(recording, seconds, progress)
-    memory.add_recording(recording.id, recording.path, recording.format, seconds)
+    plan = plan_build(recording, memory, seconds, rebuild)
+    seconds = plan.seconds
+    store = memory.store  # opening checks it holds what memory.json records
+    # a Lite file is locked by this process now: nobody else is writing temporary files
+    memory.remove_temporary_files(min_age=SHARED_TEMPORARY_AGE if memory.shared else 0.0)
 
-    def prepare(segment: Segment) -> _Prepared | None:
+    def prepare(segment: Segment) -> _Prepared:
         if segment.caption is not None:  # caption-only recording: nothing to see or say
             return _Prepared(segment, segment.caption, "", 0)
         t = time.perf_counter()
         images, unreadable = load_tile_frames(segment.frames)
         if not images:
-            return _Prepared(segment, "", "", unreadable)
+            return _Prepared(segment, "", "", unreadable, error=_unreadable_reason(segment))
         tile = tile_images(images)
         relative = f"{IMAGES_DIR}/{segment.id}.jpg"
         save_jpeg(tile, memory.root / relative)
@@ -103,39 +166,66 @@ def build_memory(
                 "(e.g. openai:gpt-4o, ollama:qwen2.5vl:7b, or sim for simulated recordings)"
             )
         t = time.perf_counter()
-        caption = vlm.caption(
-            CaptionRequest(
-                image=tile,
-                segment_id=segment.id,
-                start_time=segment.start_time,
-                end_time=segment.end_time,
-                position=segment.position,
+        try:
+            caption = vlm.caption(
+                CaptionRequest(
+                    image=tile,
+                    segment_id=segment.id,
+                    start_time=segment.start_time,
+                    end_time=segment.end_time,
+                    position=segment.position,
+                )
             )
-        )
-        stats.timings["caption"] += time.perf_counter() - t
+        except MetamemoryError as exc:  # the model's failure, not ours: count it, go on
+            return _Prepared(
+                segment, "", relative, unreadable, error=f"{segment.id}: {exc}", model_error=True
+            )
+        finally:
+            stats.timings["caption"] += time.perf_counter() - t
+        if not caption or not caption.strip():
+            error = f"{segment.id}: {vlm.name} returned an empty caption"
+            return _Prepared(segment, "", relative, unreadable, error=error, model_error=True)
         return _Prepared(segment, caption, relative, unreadable)
 
+    segments = recording.segments(seconds)
+    first = next(segments, None)
+    if first is not None:  # before anything is stored or recorded
+        check_origin(plan, recording, memory, first.start_time)
+        segments = itertools.chain([first], segments)
+    previously = int(memory.recordings().get(recording.id, {}).get("segments_stored", 0))
+    bar = _progress_bar(recording, seconds, progress)
+    in_a_row = 0
+    redo_failed = False  # the old version of a segment to redo is still stored
+    last_index: int | None = None
+    exhausted = False
     pool = ThreadPoolExecutor(max_workers=max(1, concurrency), thread_name_prefix="metamemory-build")
     try:
-        for batch in _batches(recording.segments(seconds), batch_size):
+        for batch in _batches(segments, batch_size):
+            last_index = batch[-1].index
             stats.segments_seen += len(batch)
             stored = store.has([s.id for s in batch])
-            todo = [s for s in batch if s.id not in stored]
+            todo = [s for s in batch if s.id not in stored or _redo(s, plan)]
             stats.already_stored += len(batch) - len(todo)
-            prepared = [p for p in pool.map(prepare, todo) if p is not None]
+            prepared = list(pool.map(prepare, todo))
             for p in prepared:
                 stats.unreadable_frames += p.unreadable
-            ready = [p for p in prepared if p.caption or p.segment.caption is not None]
-            stats.skipped_segments += len(prepared) - len(ready)
-            if ready:
-                t = time.perf_counter()
-                vectors = embedder.embed([p.caption for p in ready])
-                stats.timings["embed"] += time.perf_counter() - t
-                t = time.perf_counter()
-                store.add([_record(p, v) for p, v in zip(ready, vectors, strict=True)])
-                stats.timings["store"] += time.perf_counter() - t
-                stats.added += len(ready)
+                stats.skipped_segments += not p.image_path and p.segment.caption is None
+                if p.error:
+                    stats.fail(1, p.error)
+                    redo_failed = redo_failed or p.segment.id in stored
+                    in_a_row = in_a_row + 1 if p.model_error else in_a_row
+                else:
+                    in_a_row = 0
+            ready = [p for p in prepared if not p.error]
+            if ready and not _store_batch(ready, embedder, store, stats):
+                in_a_row += len(ready)
+            if in_a_row >= MAX_FAILURES_IN_A_ROW:
+                stats.stopped_early = True
+                log.warning("%d model failures in a row; stopping the build: %s", in_a_row, stats.first_error)
+                break
             bar(len(batch))
+        else:
+            exhausted = True
     except KeyboardInterrupt:
         stats.interrupted = True
         pool.shutdown(wait=False, cancel_futures=True)
@@ -144,7 +234,17 @@ def build_memory(
         pool.shutdown(wait=True, cancel_futures=True)
         bar(None)
         stats.seconds = time.perf_counter() - started
-        memory.finish_recording(recording.id, stats.added + stats.already_stored, not stats.interrupted)
+        facts: dict[str, Any] = {}
+        total = stats.added + stats.already_stored + redo_failed
+        keys = recording.item_keys()
+        # only a whole pass says where the recording ends now (for when it grows again); a redo
+        # that failed is tried again next time
+        if exhausted and keys is not None and not redo_failed:
+            facts = {"segmented_items": len(keys), "last_index": last_index}
+        if not exhausted:  # the part not reached holds what earlier builds stored of it
+            total = max(total, previously)
+        # `exhausted` is False when an exception escaped: then the build is not complete either
+        memory.finish_recording(recording.id, total, exhausted and stats.complete, **facts)
     if stats.unreadable_frames:
         warnings.warn(
             f"{recording.path}: {stats.unreadable_frames} unreadable frame(s) skipped"
@@ -156,6 +256,37 @@ def build_memory(
             stacklevel=2,
         )
     return stats
+
+
+def _redo(segment: Segment, plan: BuildPlan) -> bool:
+    """The stored last segment of a recording that grew: cut again from all its frames now."""
+    return segment.index == plan.redo_index and segment.caption is None
+
+
+def _store_batch(ready: list[_Prepared], embedder: Embedder, store: Any, stats: BuildStats) -> bool:
+    """Embed and store ``ready``; False (counted as failed) when the embedder fails."""
+    t = time.perf_counter()
+    try:
+        vectors = embedder.embed([p.caption for p in ready])
+    except MetamemoryError as exc:  # e.g. an embedding endpoint that failed: the batch is not stored
+        stats.fail(len(ready), f"embedding {len(ready)} captions: {exc}")
+        return False
+    finally:
+        stats.timings["embed"] += time.perf_counter() - t
+    t = time.perf_counter()
+    store.add([_record(p, v) for p, v in zip(ready, vectors, strict=True)])
+    stats.timings["store"] += time.perf_counter() - t
+    stats.added += len(ready)
+    return True
+
+
+def _unreadable_reason(segment: Segment) -> str:
+    """Why a segment has no readable frame: the first frame's decoding error."""
+    try:
+        segment.frames[0].image()
+    except UnreadableFrameError as exc:
+        return f"{segment.id}: none of its {len(segment.frames)} frames could be decoded ({exc})"
+    return f"{segment.id}: none of its {len(segment.frames)} frames could be decoded"
 
 
 def _record(p: _Prepared, vector: Any) -> MemoryRecord:

@@ -1,8 +1,13 @@
-"""``metamemory build``: cut a recording into segments, caption, embed and store them (resumable)."""
+"""``metamemory build``: cut a recording into segments, caption, embed and store them (resumable).
+
+A build that stored fewer segments than it cut ends with one error line (how many failed, the
+first error) and status 2; ``--rebuild`` is the explicit way to re-cut a memory with other settings.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from ..errors import MetamemoryError
@@ -15,7 +20,8 @@ def add_build(sub: argparse._SubParsersAction) -> None:
         help="build (or resume) a memory from a recording",
         description="Cut a recording into segments, caption each with a VLM, embed the captions and store "
         "caption, embedding, 2x2 tiled image and mean pose per segment. Re-running the same command "
-        "resumes: stored segments are skipped.",
+        "resumes: stored segments are skipped, failed ones retried, and a recording that grew since "
+        "(more frames or captions appended) gets only its new segments.",
         epilog="recording formats (detected from the path, or --format):\n"
         "  folder    DIR/camera/<unix-ts>.png + DIR/odometry.txt (timestamp x y z [qx qy qz qw])\n"
         "  tum       DIR/rgb.txt + DIR/groundtruth.txt (TUM RGB-D)\n"
@@ -28,7 +34,17 @@ def add_build(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--memory", required=True, help="memory directory to create or extend")
     p.add_argument("--format", help="recording format if detection is not wanted")
     p.add_argument("--vlm", help="captioning VLM, e.g. openai:gpt-4o, vllm:Qwen/Qwen2.5-VL-7B-Instruct, sim")
-    p.add_argument("--segment-seconds", type=float, default=3.0, help="segment length in seconds (default 3)")
+    p.add_argument(
+        "--segment-seconds",
+        type=positive_seconds,
+        help="segment length in seconds (default: the memory's own; 3 for a new memory)",
+    )
+    p.add_argument(
+        "--rebuild",
+        action="store_true",
+        help="delete every stored segment, tile and cache of the memory first, then build "
+        "(to re-cut it with other --segment-seconds, or after its store was lost)",
+    )
     p.add_argument("--concurrency", type=int, help="model requests in flight at once (default 4)")
     p.add_argument(
         "--store-uri", help="Milvus server URI (http://host:19530); default: a Milvus Lite file in MEMDIR"
@@ -45,9 +61,21 @@ def add_build(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_build)
 
 
+def positive_seconds(text: str) -> float:
+    """argparse type of --segment-seconds: a finite number above zero."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds (e.g. 3), got {text!r}")
+    return value
+
+
 def cmd_build(args: argparse.Namespace) -> int:
     from ..backends.registry import resolve
-    from ..building.pipeline import build_memory
+    from ..building.pipeline import BuildIncompleteError, build_memory
+    from ..building.resume import adopt_grown_recording
     from ..memory import META_FILE, Memory
     from ..recordings import open_recording
 
@@ -74,6 +102,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     memory = Memory.create(
         memdir, embedder.name, embedder.dimension, store_uri=args.store_uri, embedder=embedder
     )
+    adopt_grown_recording(recording, memory)  # before the VLM learns the recording's id
     caption_only = recording.format == "captions"
     vlm = None
     if not caption_only:
@@ -93,11 +122,16 @@ def cmd_build(args: argparse.Namespace) -> int:
             seconds=args.segment_seconds,
             concurrency=settings.concurrency,
             progress=not args.no_progress,
+            rebuild=args.rebuild,
         )
         total = memory.store.count()
-    state = "interrupted" if stats.interrupted else "done"
+    state = "interrupted" if stats.interrupted else "done" if stats.complete else "incomplete"
     print(
         f"{state}: {stats.added} segments added, {stats.already_stored} already stored, "
         f"{stats.unreadable_frames} unreadable frames, {total} memories in {memdir} ({stats.seconds:.1f} s)"
     )
-    return 130 if stats.interrupted else 0
+    if stats.interrupted:
+        return 130
+    if not stats.complete:
+        raise BuildIncompleteError(stats.failure_message(str(recording.path)))
+    return 0

@@ -2,7 +2,10 @@
 
 A reader turns a path into a :class:`Recording`: a stable ``id`` (derived from the recording's
 content, so a re-run of a build produces the same segment ids and resumes) and ``frames()``, an
-iterator of :class:`~metamemory.types.Frame` in time order with poses at frame times.
+iterator of :class:`~metamemory.types.Frame` in time order with poses at frame times. Readers of
+recordings that can grow by appending (a folder a robot keeps recording into, a captions file)
+also list ``item_keys()``, which lets a build recognise the grown recording as the one it built
+(:mod:`metamemory.building.resume`) although its content id changed.
 
 Caption-only recordings (a captions JSON built elsewhere) have no frames; they override
 ``segments()`` to yield ready-captioned :class:`~metamemory.types.Segment`.
@@ -10,7 +13,7 @@ Caption-only recordings (a captions JSON built elsewhere) have no frames; they o
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from ..types import Frame, Segment
@@ -33,6 +36,12 @@ class Recording:
 
     def frames(self) -> Iterator[Frame]:
         raise NotImplementedError
+
+    def item_keys(self) -> Sequence[str] | None:
+        """One short key per item (frame, caption entry) in time order, such that a recording that
+        grew by appending lists its old keys first; None where the reader cannot tell (then a
+        changed recording is a new one)."""
+        return None
 
     def time_span(self) -> tuple[float, float] | None:
         """First and last timestamp if known without decoding (for progress bars)."""

@@ -89,6 +89,10 @@ class CaptionsRecording(Recording):
     def __len__(self) -> int:
         return len(self._entries)
 
+    def item_keys(self) -> list[str]:
+        """Each entry, in time order, as its fields print: entries appended later in time sort last."""
+        return [repr(e) for e in self._entries]
+
     def time_span(self) -> tuple[float, float]:
         return min(e[1] for e in self._entries), max(e[2] for e in self._entries)
 

@@ -99,8 +99,10 @@ class FolderRecording(ImageFileRecording):
         times = [t for t, _ in stamped]
         keep = fit_frames(times, self.track, source=str(root), clip=clip_to_poses)
         self._frames = [sf for sf, k in zip(stamped, keep, strict=True) if k]
-        rid = content_id(
-            root.resolve().name,
-            [odometry.read_bytes(), *(f"{t!r}:{f.name}" for t, f in stamped)],
-        )
+        self._keys = [f"{t!r}:{f.name}" for t, f in stamped]
+        rid = content_id(root.resolve().name, [odometry.read_bytes(), *self._keys])
         super().__init__(root, rid)
+
+    def item_keys(self) -> list[str]:
+        """Every frame's time and file name (frames outside the poses included): new frames sort last."""
+        return self._keys

@@ -60,5 +60,10 @@ class TumRecording(ImageFileRecording):
         self.track = read_pose_text(gt)
         keep = fit_frames([t for t, _ in entries], self.track, source=str(root), clip=clip_to_poses)
         self._frames = [(t, root / name) for (t, name), k in zip(entries, keep, strict=True) if k]
+        self._keys = [f"{t!r}:{name}" for t, name in entries]
         rid = content_id(root.resolve().name, [gt.read_bytes(), rgb.read_bytes()])
         super().__init__(root, rid)
+
+    def item_keys(self) -> list[str]:
+        """Every frame rgb.txt lists, time and file name, in its order (appended lines come last)."""
+        return self._keys

@@ -1,0 +1,147 @@
+"""What a build resumes, and what it must refuse to mix.
+
+Before a build touches the store, :func:`plan_build` settles three things against memory.json:
+
+- **the segmenting**: one memory holds one segmentation. A build with another segment length
+  would store segments of two granularities side by side (a 3 s and a 1 s segment of the same
+  walk), so it is refused with the two ways out: another ``--memory``, or ``--rebuild``.
+- **the recording's identity**: a recording's id derives from its content, so a robot that keeps
+  recording into the same folder would get a new id on every build and be stored again in full.
+  A recording at the path of one already built, whose first items (frames, caption entries: see
+  :meth:`Recording.item_keys`) are exactly those of the earlier build, *is* that recording grown:
+  it keeps the earlier id, so its stored segments keep their ids and only new ones are added.
+- **what to redo**: the last segment of a recording that grew was cut from fewer frames than it
+  has now; it is built again (the store upserts by id).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from ..errors import MetamemoryError
+from ..memory_meta import positive_seconds
+
+if TYPE_CHECKING:
+    from ..memory_dir import MemoryDir
+    from ..recordings.base import Recording
+
+log = logging.getLogger(__name__)
+
+DEFAULT_SEGMENT_SECONDS = 3.0
+
+
+class SettingsMismatchError(MetamemoryError):
+    """A build would mix segments cut with other settings into a memory."""
+
+
+@dataclass
+class BuildPlan:
+    seconds: float
+    #: index of a stored segment to build again (the last one of a recording that grew)
+    redo_index: int | None = None
+    #: the time the recording's bins started at in an earlier build (None: not known yet)
+    origin: float | None = None
+
+
+def items_digest(keys: Sequence[str]) -> str:
+    h = hashlib.sha1()
+    for key in keys:
+        h.update(key.encode("utf-8") + b"\0")
+    return h.hexdigest()
+
+
+def rebuild_hint(memory: MemoryDir) -> str:
+    n, k = memory.stored_count(), len(memory.recordings())
+    others = f" of {k} recordings; build the others again after" if k > 1 else ""
+    return (
+        f"build it into another memory (--memory OTHER_DIR), or rebuild this one with --rebuild "
+        f"(deletes its {n} stored segments{others})"
+    )
+
+
+def check_seconds(seconds: float) -> float:
+    if not positive_seconds(seconds):
+        raise MetamemoryError(f"segment length must be a positive number of seconds, got {seconds!r}")
+    return float(seconds)
+
+
+def adopt_grown_recording(recording: Recording, memory: MemoryDir) -> str | None:
+    """If ``recording`` is a recording built earlier that has grown since, give it that build's id
+    (in place) and return it; otherwise None. Idempotent."""
+    recordings = memory.recordings()
+    if recording.id in recordings:
+        return None
+    keys = recording.item_keys()
+    if keys is None:
+        return None
+    path = str(recording.path.resolve())
+    for rid, entry in recordings.items():
+        if entry.get("path") != path or entry.get("format") != recording.format:
+            continue
+        n = entry.get("items")
+        if isinstance(n, int) and 0 < n <= len(keys) and entry.get("items_sha1") == items_digest(keys[:n]):
+            log.info("%s grew since it was built (%d -> %d items): extending %s", path, n, len(keys), rid)
+            recording.id = rid
+            return rid
+        log.warning(
+            "%s changed since it was built as %s (its first items differ): building it as a new "
+            "recording %s; the old segments stay (build --rebuild to drop them)",
+            path,
+            rid,
+            recording.id,
+        )
+    return None
+
+
+def plan_build(
+    recording: Recording, memory: MemoryDir, seconds: float | None = None, rebuild: bool = False
+) -> BuildPlan:
+    """Check and record what this build of ``recording`` into ``memory`` will do (see the module
+    docstring); ``seconds`` None takes the memory's own segment length (3 s for a new memory).
+    ``rebuild`` first clears the memory (:meth:`MemoryDir.clear`)."""
+    if seconds is None:
+        seconds = memory.segment_seconds or DEFAULT_SEGMENT_SECONDS
+    seconds = check_seconds(seconds)
+    if rebuild:
+        log.warning("--rebuild: deleting the %d stored segments of %s", memory.stored_count(), memory.root)
+        memory.clear()
+    adopt_grown_recording(recording, memory)
+    cut = recording.format != "captions"  # a captions file is one segment per entry: no length applies
+    if cut:
+        recorded = memory.segment_seconds
+        if recorded is not None and recorded != seconds:
+            raise SettingsMismatchError(
+                f"{memory.root} holds {recorded:g}-second segments; building {recording.path} with "
+                f"--segment-seconds {seconds:g} would mix two segmentations. Either {rebuild_hint(memory)}"
+            )
+        if memory.meta.get("segmenting") is None:
+            memory.set_segment_seconds(seconds)  # an older memory adopts what it holds, or this build's
+    entry = memory.recordings().get(recording.id, {})
+    keys = recording.item_keys()
+    identity = {"items": len(keys), "items_sha1": items_digest(keys)} if keys is not None else {}
+    redo = None
+    done, last = entry.get("segmented_items"), entry.get("last_index")
+    if cut and keys is not None and isinstance(done, int) and len(keys) > done and isinstance(last, int):
+        redo = last
+    memory.add_recording(recording.id, recording.path, recording.format, seconds, **identity)
+    origin = entry.get("origin")
+    return BuildPlan(seconds, redo, float(origin) if isinstance(origin, int | float) else None)
+
+
+def check_origin(plan: BuildPlan, recording: Recording, memory: MemoryDir, origin: float) -> None:
+    """Refuse a recording whose time bins now start elsewhere than when it was built (frames
+    clipped or re-timed: ``--clip-to-poses``, ``--start-time``): its segment ids would name other
+    time spans. Records the origin the first time."""
+    if plan.origin is None:
+        memory.update_recording(recording.id, origin=origin)
+        plan.origin = origin
+    elif abs(plan.origin - origin) > 1e-6:
+        raise SettingsMismatchError(
+            f"{recording.path} was built with its first segment starting at t={plan.origin:.3f}, now "
+            f"at t={origin:.3f} (were --clip-to-poses or --start-time changed?); its segments would "
+            f"not line up. Either {rebuild_hint(memory)}"
+        )
