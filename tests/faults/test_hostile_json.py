@@ -30,3 +30,12 @@ def test_eval_on_a_deeply_nested_dataset_is_one_line(tmp_path, hand_memory_lite,
     err = capsys.readouterr().err
     assert code == 2
     assert err.startswith("error:") and "nested too deeply" in err and "Traceback" not in err
+
+
+def test_build_from_a_deeply_nested_captions_file_is_one_line(tmp_path, capsys):
+    captions = tmp_path / "captions.json"
+    captions.write_text(DEEP)
+    code = main(["build", str(captions), "--memory", str(tmp_path / "m"), "--embedder", "fake:hash-64"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("error:") and "nested too deeply" in err and "Traceback" not in err

@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from .. import jsonio
 from ..errors import RecordingError
 from ..types import Frame, Segment
 from .base import Recording
@@ -71,7 +72,7 @@ class CaptionsRecording(Recording):
             raise RecordingError(f"{path}: captions file not found.")
         data = path.read_bytes()
         try:
-            doc = json.loads(data)
+            doc = jsonio.loads(data)
         except (json.JSONDecodeError, UnicodeDecodeError) as err:
             raise RecordingError(f"{path}: not valid JSON ({err}).") from err
         if isinstance(doc, dict) and isinstance(doc.get("segments"), list):
