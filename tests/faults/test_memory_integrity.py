@@ -386,3 +386,13 @@ def test_leftover_temporary_tiles_are_removed_by_the_next_build(tmp_path, capsys
     assert build(capsys, rec, mem)[0] == 0
     assert not leftover.exists() and not half_meta.exists()
     assert len(list((mem / "images").glob("*.jpg"))) == 2
+
+
+def test_a_simulated_build_that_stored_less_than_it_cut_is_an_error(tmp_path, folder_recording, monkeypatch):
+    # eval --sim and the demo would otherwise score a partial memory as if it were whole
+    from metamemory.building import pipeline
+    from metamemory.sim.build import build_sim_memory
+
+    monkeypatch.setattr(pipeline, "build_memory", lambda *a, **k: pipeline.BuildStats(failed=2, first_error="boom"))
+    with pytest.raises(pipeline.BuildIncompleteError, match="2 of 2 segments failed"):
+        build_sim_memory(folder_recording, tmp_path / "mem", 0.0, "fake:hash-64")

@@ -30,7 +30,7 @@ def build_sim_memory(
     ``embedder`` is a loaded embedder (load it once for many memories) or a spec to resolve.
     """
     from ..backends.registry import resolve
-    from ..building.pipeline import build_memory
+    from ..building.pipeline import BuildIncompleteError, build_memory
     from ..memory import Memory
     from ..recordings import open_recording
 
@@ -42,4 +42,6 @@ def build_sim_memory(
         memory.set_info("sim_drop_rate", drop_rate)
         stats = build_memory(recording, memory, vlm, embedder, progress=progress)
     log.info("%s: %d memories added, %d already stored", memory_dir, stats.added, stats.already_stored)
+    if not stats.complete and not stats.interrupted:  # an evaluation over a partial memory would mislead
+        raise BuildIncompleteError(stats.failure_message(str(world_dir)))
     return memory_dir
