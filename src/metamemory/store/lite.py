@@ -167,7 +167,7 @@ def lite_open_error(path: Path, text: str) -> StoreError:
             return busy(path)
         return StoreError(
             f"Milvus Lite could not open {path} ({text}); if the file is damaged, restore it from a "
-            "backup or rebuild the memory"
+            "backup or rebuild the memory (`metamemory build REC --memory MEMDIR --rebuild`)"
         )
     return StoreError(f"cannot open the Milvus Lite file {path}: {text}")
 
@@ -184,7 +184,7 @@ def busy(path: Path) -> StoreError:
 def damaged(path: Path, detail: str) -> StoreError:
     return StoreError(
         f"the Milvus Lite file {path} is damaged ({detail}); restore it from a backup or delete it "
-        "and rebuild the memory"
+        "and rebuild the memory (`metamemory build REC --memory MEMDIR --rebuild`)"
     )
 
 
