@@ -27,6 +27,8 @@ if TYPE_CHECKING:
 #: an LLM's answer must lie within this distance (m) of a stored memory or a retrieved candidate
 MAX_OFF_MAP = 10.0
 PLANNERS = ("auto", "rules", "llm")
+#: model calls (agent LLM + the tools' VLM and LLM calls) one question may spend by default
+MAX_MODEL_CALLS = 100
 
 
 def answer_question(
@@ -42,12 +44,14 @@ def answer_question(
     time_window: tuple[float, float] | None = None,
     max_steps: int = 8,
     map_reader: str = "auto",
+    max_model_calls: int | None = MAX_MODEL_CALLS,
 ) -> Answer:
     """Answer ``question``: the LLM agent when an LLM is given (``planner`` auto/llm), else the rules.
 
     ``at`` is the asker's position (the route's first choice of start). ``use_images=False`` and a
     reduced ``tools`` tuple are the paper's ablations. ``map_reader`` "rules" reads MI's cognitive
-    maps by the scoring rule even when a VLM is present.
+    maps by the scoring rule even when a VLM is present. ``max_model_calls`` bounds the LLM agent's
+    model calls for the question, the VLM checks its tools make included (None: no bound).
     """
     if planner not in PLANNERS:
         raise MetamemoryError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
@@ -70,6 +74,8 @@ def answer_question(
             max_steps=max_steps,
             validate_position=lambda x, y: _validate(ctx, x, y),
             context=context,
+            max_model_calls=max_model_calls,
+            counted=[vlm] if vlm is not None else [],
         )
         position, ids, reasoning, reason, trace = (
             result.position,

@@ -5,17 +5,26 @@ Step 1 forces the first tool (SSR); later steps require a tool call. Mistakes th
 finite, cites unseen evidence or is rejected by ``validate_position``) are shown back to it as
 observations and retried a bounded number of times. Bugs in tools propagate. The answer comes
 only from the typed arguments of ``final_answer``.
+
+The work one reply can cause is bounded: at most :data:`MAX_TOOL_CALLS_PER_REPLY` of its tool
+calls are run (a reply with 300 once took 155 s and 1 GB); the model is told the rest were
+ignored. ``max_model_calls`` is a budget for the whole question, the loop's own LLM calls plus
+the model calls its tools make (a VLM checking candidates, an LLM ranking them, counted from the
+``usage`` of ``llm`` and of the ``counted`` backends); it is checked before every LLM call and
+every tool call, so a run stops at most one tool call past it, with a reason that says so.
+Model text quoted in feedback and errors is clipped (:func:`~metamemory.backends.base.clip`).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-from ..backends.base import LLM, ToolCall
+from ..backends.base import LLM, Backend, ToolCall, clip
 from ..errors import MalformedReplyError, MetamemoryError
 from ..prompts import load_prompt
 from ..tools.base import Tool, ToolError
@@ -23,6 +32,8 @@ from ..tools.schema import check_arguments
 from ..trace import ModelCallRecord, ToolCallRecord, Trace
 
 FINAL_ANSWER = "final_answer"
+#: tool calls of one reply that are run; the rest are ignored and the model is told so
+MAX_TOOL_CALLS_PER_REPLY = 8
 
 PositionValidator = Callable[[float, float], str | None]
 
@@ -93,6 +104,8 @@ def run_agent(
     validate_position: PositionValidator | None = None,
     context: str = "",
     system_prompt: str | None = None,
+    max_model_calls: int | None = None,
+    counted: Sequence[Backend] = (),
 ) -> AgentResult:
     """Answer ``question`` with ``llm`` calling ``tools``; at most ``max_steps`` model calls.
 
@@ -101,10 +114,15 @@ def run_agent(
     ``validate_position(x, y)`` returns an error message for an unacceptable answer, else None.
     ``context`` (e.g. the robot's current position) is appended to the question.
     ``system_prompt`` replaces the agent's own system message (a baseline's prompt, say).
+    ``max_model_calls`` (None: no budget) bounds the model calls of the whole question, those the
+    tools make through ``llm`` and the ``counted`` backends (e.g. the VLM) included; the trace
+    ends with a note of how much of it was used.
     """
     by_name = _index_tools(tools, first_tool)
     if max_steps < 1 or max_malformed < 0:
         raise AgentError(f"need max_steps >= 1 and max_malformed >= 0, got {max_steps} and {max_malformed}")
+    if max_model_calls is not None and max_model_calls < 1:
+        raise AgentError(f"need max_model_calls >= 1 (or None), got {max_model_calls}")
     final_tool = final_answer_tool()
     schemas = [tool.openai_schema() for tool in tools] + [final_tool.openai_schema()]
     user = question.strip() + (f"\n\nContext: {context.strip()}" if context.strip() else "")
@@ -113,16 +131,21 @@ def run_agent(
 
     trace = Trace(question)
     state = _RunState(first_done=not first_tool)
+    budget = _Budget(max_model_calls, [llm, *counted])
 
     def failed(reason: str) -> AgentResult:
+        budget.report(trace)
         trace.finish("failed", reason)
         return AgentResult(None, [], "", reason, trace)
 
     for step_number in range(1, max_steps + 1):
+        if budget.spent():
+            return failed(budget.reason())
         forced = not state.first_done
         choice: str | dict[str, Any] = (
             {"type": "function", "function": {"name": first_tool}} if forced else "required"
         )
+        budget.llm_calls += 1  # counted before the call: a failed call is paid for too
         before = llm.usage.snapshot()
         start = time.perf_counter()
         try:
@@ -159,12 +182,16 @@ def run_agent(
         records: list[ToolCallRecord] = []
         answer: tuple[tuple[float, float], list[str], str] | None = None
         rejected: str | None = None
-        for i, tool_call in enumerate(reply.tool_calls, start=1):
+        honoured = reply.tool_calls[:MAX_TOOL_CALLS_PER_REPLY]
+        ignored = len(reply.tool_calls) - len(honoured)
+        for i, tool_call in enumerate(honoured, start=1):
             call_id = state.unique_id(tool_call.id, f"call_{step_number}_{i}")
             if answer is not None:
                 records.append(
                     _record(tool_call, call_id, error="not run: final_answer was already accepted")
                 )
+            elif tool_call.name != FINAL_ANSWER and budget.spent():
+                records.append(_record(tool_call, call_id, error=f"not run: {budget.reason()}"))
             elif tool_call.name == FINAL_ANSWER:
                 start_final = time.perf_counter()
                 try:
@@ -175,23 +202,68 @@ def run_agent(
                     rejected = str(exc)
                     records.append(_record(tool_call, call_id, error=rejected, start=start_final))
             else:
-                record = _run_tool(by_name, tool_call, call_id)
+                with budget.tool_run():
+                    record = _run_tool(by_name, tool_call, call_id)
                 records.append(record)
                 if record.result is not None:
                     # the first tool counts as done only once it has returned something
                     state.first_done = state.first_done or tool_call.name == first_tool
                     state.seen.update(_strings(record.observation))
 
+        feedback = _ignored_feedback(len(reply.tool_calls), ignored) if ignored else ""
         if answer is not None:
-            trace.add("final", reply.content or "", records, call)
+            trace.add("final", reply.content or "", records, call, feedback=feedback)
+            budget.report(trace)
             trace.finish("answered")
             (x, y), evidence_ids, reasoning = answer
             return AgentResult((x, y), evidence_ids, reasoning, "", trace)
-        trace.add("model", reply.content or "", records, call)
+        trace.add("model", reply.content or "", records, call, feedback=feedback)
         if rejected is not None and state.malformed(f"final_answer rejected: {rejected}") > max_malformed:
             return failed(state.give_up_reason(max_malformed))
 
+    if budget.spent():
+        return failed(budget.reason())
     return failed(f"step limit ({max_steps}) reached without an answer")
+
+
+class _Budget:
+    """Model calls spent on one question: the loop's own LLM calls (counted as they are made) and
+    the calls tools make, measured on the backends' usage counters around each tool run."""
+
+    def __init__(self, limit: int | None, backends: Sequence[Backend]) -> None:
+        self.limit = limit
+        self.backends = list(dict.fromkeys(backends))  # the same object twice is counted once
+        self.llm_calls = 0
+        self.tool_calls = 0  # model calls made by tools
+
+    def used(self) -> int:
+        return self.llm_calls + self.tool_calls
+
+    def spent(self) -> bool:
+        return self.limit is not None and self.used() >= self.limit
+
+    @contextmanager
+    def tool_run(self) -> Iterator[None]:
+        before = sum(b.usage.calls for b in self.backends)
+        try:
+            yield
+        finally:
+            self.tool_calls += sum(b.usage.calls for b in self.backends) - before
+
+    def reason(self) -> str:
+        return (
+            f"model-call budget spent: {self.used()} calls of at most {self.limit} for this question "
+            f"({self.llm_calls} by the agent, {self.tool_calls} by its tools); raise --max-model-calls "
+            "to allow more"
+        )
+
+    def report(self, trace: Trace) -> None:
+        if self.limit is not None:
+            trace.note(
+                "note",
+                f"model calls: {self.used()} of {self.limit} ({self.llm_calls} agent LLM calls, "
+                f"{self.tool_calls} made by tools)",
+            )
 
 
 @dataclass
@@ -240,6 +312,13 @@ def _index_tools(tools: list[Tool], first_tool: str) -> dict[str, Tool]:
     return by_name
 
 
+def _ignored_feedback(asked: int, ignored: int) -> str:
+    return (
+        f"Your reply asked for {asked} tool calls; only the first {asked - ignored} were run and the "
+        f"other {ignored} were ignored. Ask for at most {MAX_TOOL_CALLS_PER_REPLY} tool calls per reply."
+    )
+
+
 def _feedback(problem: str, forced_tool: str) -> str:
     what = f"the {forced_tool} tool" if forced_tool else f"one of the tools or {FINAL_ANSWER}"
     return (
@@ -259,7 +338,9 @@ def _record(
         tool_call.arguments if isinstance(tool_call.arguments, dict) else {"_raw": tool_call.arguments}
     )
     seconds = time.perf_counter() - start if start is not None else 0.0
-    return ToolCallRecord(tool_call.name, arguments, result, error, seconds, call_id)
+    # an absurd name (OpenAI allows 64 characters) would be sent back in every later request
+    name = tool_call.name if len(tool_call.name) <= 64 else clip(tool_call.name, 64)
+    return ToolCallRecord(name, arguments, result, error, seconds, call_id)
 
 
 def _run_tool(by_name: dict[str, Tool], tool_call: ToolCall, call_id: str) -> ToolCallRecord:
@@ -268,7 +349,8 @@ def _run_tool(by_name: dict[str, Tool], tool_call: ToolCall, call_id: str) -> To
     tool = by_name.get(tool_call.name)
     if tool is None:
         known = ", ".join([*by_name, FINAL_ANSWER])
-        return _record(tool_call, call_id, error=f"unknown tool {tool_call.name!r}; the tools are {known}")
+        error = f"unknown tool {clip(tool_call.name, 64)!r}; the tools are {known}"
+        return _record(tool_call, call_id, error=error)
     problem = check_arguments(tool.parameters, tool_call.arguments)
     if problem:
         return _record(tool_call, call_id, error=f"{tool.name}: {problem}", start=start)
@@ -308,7 +390,7 @@ def _check_final(
     unseen = [i for i in evidence_ids if i not in state.seen]
     if unseen:
         raise ToolError(
-            f"{FINAL_ANSWER}: evidence ids {unseen} were not returned by any tool; cite returned ids only"
+            f"{FINAL_ANSWER}: evidence ids {clip(unseen)} were not returned by any tool; cite returned ids only"
         )
     if validate_position is not None:
         message = validate_position(x, y)

@@ -8,12 +8,15 @@
 - **LLM**: ``chat(messages, tools, tool_choice) -> ChatReply`` (OpenAI message format).
 
 Every backend counts its calls and tokens in ``usage`` so traces can report cost.
+
+Hostile or broken input stays bounded here: every embedder sees each text cut to
+:data:`MAX_EMBED_CHARS` characters (a 50 MB caption once took 70 s and 7 GB to tokenise), and
+error messages quote at most :data:`QUOTE_LIMIT` characters of a model's reply (:func:`clip`).
 """
 
 from __future__ import annotations
 
 import json
-import re
 import threading
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -26,6 +29,30 @@ if TYPE_CHECKING:
     from PIL.Image import Image
 
     from ..types import MemoryRecord
+
+#: longest text (characters) any embedder is given; longer texts are cut first. Embedding models
+#: read at most a few thousand tokens (MiniLM 256, OpenAI's 8191), so this changes no real caption.
+MAX_EMBED_CHARS = 8192
+#: most characters of a model's reply an error message quotes
+QUOTE_LIMIT = 300
+
+
+def clip(text: Any, limit: int = QUOTE_LIMIT) -> str:
+    """``text`` for an error message: at most ``limit`` characters, control characters escaped.
+
+    A reply of megabytes must not become a message of megabytes, and escape sequences in it must
+    not reach a terminal through a log line.
+    """
+    text = text if isinstance(text, str) else str(text)
+    cut = text[:limit]
+    if not cut.isprintable():
+        cut = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in cut)
+    return cut if len(text) <= limit else f"{cut}... ({len(text)} characters in all)"
+
+
+def truncate_texts(texts: list[str], limit: int = MAX_EMBED_CHARS) -> list[str]:
+    """``texts`` with each one cut to ``limit`` characters (see :data:`MAX_EMBED_CHARS`)."""
+    return [t if len(t) <= limit else t[:limit] for t in texts]
 
 
 @dataclass
@@ -74,7 +101,8 @@ class Backend:
 
 
 class Embedder(Backend):
-    """Subclasses implement :meth:`_embed` and set ``dimension``; :meth:`embed` normalises."""
+    """Subclasses implement :meth:`_embed` and set ``dimension``; :meth:`embed` cuts each text to
+    :data:`MAX_EMBED_CHARS` and normalises."""
 
     dimension: int = 0
 
@@ -83,7 +111,7 @@ class Embedder(Backend):
 
         if not texts:
             return np.zeros((0, self.dimension), dtype=np.float32)
-        vectors = np.asarray(self._embed(list(texts)), dtype=np.float32)
+        vectors = np.asarray(self._embed(truncate_texts(list(texts))), dtype=np.float32)
         if vectors.ndim != 2 or vectors.shape[0] != len(texts):
             raise MalformedReplyError(
                 f"{self.name} returned embeddings of shape {vectors.shape} for {len(texts)} texts"
@@ -159,7 +187,9 @@ class ChatVLM(VLM):
         data = parse_json_object(reply, self.name)
         present = data.get("present")
         if not isinstance(present, bool):
-            raise MalformedReplyError(f"{self.name}: verification reply lacks a boolean 'present': {reply!r}")
+            raise MalformedReplyError(
+                f"{self.name}: verification reply lacks a boolean 'present': {clip(reply)!r}"
+            )
         return Verification(present=present, caption=str(data.get("caption") or record.caption))
 
     def read_map(self, image: Image, question: str, candidates: list[dict[str, Any]]) -> MapChoice:
@@ -171,24 +201,24 @@ class ChatVLM(VLM):
         data = parse_json_object(self.chat(prompt, [image]), self.name)
         label = str(data.get("label", "")).strip()
         if label not in {c["label"] for c in candidates}:
-            raise MalformedReplyError(f"{self.name}: map reading chose unknown candidate {label!r}")
+            raise MalformedReplyError(f"{self.name}: map reading chose unknown candidate {clip(label)!r}")
         return MapChoice(label=label, reasoning=str(data.get("reasoning", "")))
 
 
-_JSON_BLOCK = re.compile(r"\{.*\}", re.DOTALL)
-
-
 def parse_json_object(text: str, who: str = "model") -> dict[str, Any]:
-    """Parse the first JSON object in a model reply (models like to wrap JSON in prose/fences)."""
-    match = _JSON_BLOCK.search(text or "")
-    if not match:
-        raise MalformedReplyError(f"{who}: expected a JSON object, got {text!r}")
+    """Parse the first JSON object in a model reply (models like to wrap JSON in prose/fences):
+    the text from its first ``{`` to its last ``}``."""
+    text = text or ""
+    # find/rfind rather than a regex: r"\{.*\}" is quadratic on a reply of many "{"
+    start, end = text.find("{"), text.rfind("}")
+    if start < 0 or end < start:
+        raise MalformedReplyError(f"{who}: expected a JSON object, got {clip(text)!r}")
     try:
-        data = json.loads(match.group(0))
+        data = json.loads(text[start : end + 1])
     except json.JSONDecodeError as exc:
-        raise MalformedReplyError(f"{who}: reply is not valid JSON ({exc}): {text!r}") from exc
+        raise MalformedReplyError(f"{who}: reply is not valid JSON ({exc}): {clip(text)!r}") from exc
     if not isinstance(data, dict):
-        raise MalformedReplyError(f"{who}: expected a JSON object, got {text!r}")
+        raise MalformedReplyError(f"{who}: expected a JSON object, got {clip(text)!r}")
     return data
 
 

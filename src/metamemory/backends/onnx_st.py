@@ -25,6 +25,8 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .base import truncate_texts
+
 if TYPE_CHECKING:
     import numpy as np
 
@@ -133,9 +135,14 @@ class OnnxEncoder:
         self.tokenizer.enable_padding(**spec["padding"])
 
     def encode(self, texts: list[str], batch_size: int) -> np.ndarray:
-        """Embeddings of ``texts`` in order; batches are formed longest-first to pad less (as in ST)."""
+        """Embeddings of ``texts`` in order; batches are formed longest-first to pad less (as in ST).
+
+        Texts are cut to :data:`~.base.MAX_EMBED_CHARS` first: the tokenizer truncates to the model's
+        length only after tokenising all of a text, which for a 50 MB caption took 70 s and 7 GB.
+        """
         import numpy as np
 
+        texts = truncate_texts(texts)
         if self.lowercase:
             texts = [t.lower() for t in texts]
         order = sorted(range(len(texts)), key=lambda i: -len(texts[i]))

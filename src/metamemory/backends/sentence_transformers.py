@@ -31,7 +31,7 @@ from typing import Any, Protocol
 
 from ..errors import BackendError
 from . import onnx_st
-from .base import Embedder
+from .base import Embedder, truncate_texts
 from .registry import register
 
 log = logging.getLogger(__name__)
@@ -61,7 +61,7 @@ class _TorchEncoder:
 
     def encode(self, texts: list[str], batch_size: int) -> Any:
         return self.model.encode(
-            texts,
+            truncate_texts(texts),  # its tokenizer reads a whole text before truncating to tokens
             batch_size=batch_size,
             convert_to_numpy=True,
             normalize_embeddings=True,
@@ -209,6 +209,7 @@ class SentenceTransformerEmbedder(Embedder):
             ) from exc
 
     def _embed(self, texts: list[str]) -> Any:
+        texts = truncate_texts(texts)  # also when called directly, not through embed()
         model = self._load()
         start = time.perf_counter()
         with self._encode_lock:  # one encode at a time: either runtime already uses every core

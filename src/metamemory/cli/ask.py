@@ -1,5 +1,11 @@
 """``metamemory ask`` and ``metamemory route``: a position, evidence and a route for a question,
-and the walkable route between two points."""
+and the walkable route between two points.
+
+What a model wrote (reasoning, captions, reasons) is printed through
+:func:`~.terminal.terminal_safe`. With ``--json``, a question that fails with an error (a dead
+endpoint, an unreadable reply) still prints a JSON object on stdout, shaped like an answer with
+``answer`` null and the error as ``reason``, and exits with status 2 as other errors do.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +15,12 @@ from collections.abc import Callable
 from typing import Any
 
 from ..errors import MetamemoryError
-from .common import add_backend_flags, backend_settings, log
+from .common import add_backend_flags, backend_settings, log, positive_int
+from .terminal import terminal_safe
+
+#: model calls (agent LLM + the tools' VLM/LLM) one question may spend, unless --max-model-calls
+#: (the same as ``metamemory.agent.ask.MAX_MODEL_CALLS``, which this module does not import: --help stays light)
+DEFAULT_MAX_MODEL_CALLS = 100
 
 
 def _xy(text: str) -> tuple[float, float]:
@@ -53,6 +64,14 @@ def add_ask(sub: argparse._SubParsersAction) -> None:
         "--at", type=_xy, metavar="X,Y", help="where the asker is (route start; default: last pose)"
     )
     p.add_argument("--max-steps", type=int, default=8, help="LLM agent step limit (default 8)")
+    p.add_argument(
+        "--max-model-calls",
+        type=positive_int,
+        default=DEFAULT_MAX_MODEL_CALLS,
+        metavar="N",
+        help="LLM agent: most model calls (LLM and VLM, the tools' included) for the question "
+        f"(default {DEFAULT_MAX_MODEL_CALLS})",
+    )
     p.add_argument("--json", action="store_true", help="print the answer, evidence, route and trace as JSON")
     p.add_argument("--map", metavar="PNG", help="write the last cognitive map MI drew")
     add_backend_flags(p)
@@ -94,6 +113,25 @@ def _open_store_in_background(memory: Any) -> Callable[[], None]:
 
 
 def cmd_ask(args: argparse.Namespace) -> int:
+    try:
+        return _ask(args)
+    except MetamemoryError as exc:
+        if args.json:  # a script reading stdout gets an answer-shaped failure, not nothing
+            from ..redact import scrub  # an error may quote a server that echoed the key
+
+            print(json.dumps(failure_json(args.question, scrub(str(exc))), indent=2))
+        raise
+
+
+def failure_json(question: str, reason: str) -> dict[str, Any]:
+    """What ``ask --json`` prints when the question failed with an error: the answer's shape,
+    with no answer, no evidence, no route and no trace."""
+    from ..types import Answer
+
+    return Answer(question, None, reason=reason).to_json()
+
+
+def _ask(args: argparse.Namespace) -> int:
     from ..memory import Memory
     from ..models import open_models
 
@@ -121,6 +159,7 @@ def cmd_ask(args: argparse.Namespace) -> int:
             at=args.at,
             planner=args.planner,
             max_steps=args.max_steps,
+            max_model_calls=args.max_model_calls,
         )
     if args.map and answer.cognitive_map is not None:
         answer.cognitive_map.save(args.map)
@@ -138,23 +177,25 @@ def cmd_ask(args: argparse.Namespace) -> int:
 
 
 def format_answer(answer: Any) -> str:
+    """The answer as the terminal shows it; text from models is stripped of escape sequences."""
     totals = answer.trace.totals() if answer.trace is not None else {}
+    safe = terminal_safe
     if answer.position is None:
-        lines = [f"no answer: {answer.reason}"]
+        lines = [f"no answer: {safe(answer.reason)}"]
     else:
         lines = [f"answer    ({answer.position[0]:.2f}, {answer.position[1]:.2f})"]
         if answer.reasoning:
-            lines.append(f"why       {answer.reasoning}")
+            lines.append(f"why       {safe(answer.reasoning)}")
     for e in answer.evidence[:5]:
-        lines.append(f"evidence  {e.id} ({e.x:.1f}, {e.y:.1f}) {e.caption[:90]}")
+        lines.append(f"evidence  {safe(e.id)} ({e.x:.1f}, {e.y:.1f}) {safe(e.caption)[:90]}")
         if e.image_path:
-            lines.append(f"          image {e.image_path}")
+            lines.append(f"          image {safe(str(e.image_path))}")
     if answer.route:
         start = answer.route_start
         origin = f" from ({start.x:.1f}, {start.y:.1f}) [{start.source}]" if start is not None else ""
         lines.append(f"route     {len(answer.route)} waypoints, {answer.route_length:.1f} m{origin}")
         if start is not None and start.note:
-            lines.append(f"          {start.note}")
+            lines.append(f"          {safe(start.note)}")
     lines.append(
         f"trace     {totals.get('steps', 0)} steps, {totals.get('tool_calls', 0)} tool calls, "
         f"{totals.get('model_calls', 0)} model calls, {totals.get('prompt_tokens', 0) + totals.get('completion_tokens', 0)} "

@@ -1,10 +1,18 @@
-"""What the commands share: the logger, the examples epilog and the model-backend flags."""
+"""What the commands share: the logger, the examples epilog and the model-backend flags.
+
+:func:`backend_settings` checks the merged timeout and retry count (flags, config file) before any
+command uses them, so nonsense like ``--timeout nan`` is one line naming the flag, not a traceback
+from a socket or a misleading "connection failed".
+"""
 
 from __future__ import annotations
 
 import argparse
 import logging
+import math
 from typing import TYPE_CHECKING, Any
+
+from ..errors import MetamemoryError
 
 if TYPE_CHECKING:
     from ..config import Settings
@@ -30,7 +38,12 @@ def add_backend_flags(p: argparse.ArgumentParser) -> None:
         "--base-url", help="OpenAI-compatible endpoint, e.g. http://localhost:11434/v1 (env OPENAI_BASE_URL)"
     )
     g.add_argument("--api-key", help="API key for the endpoint (env OPENAI_API_KEY)")
-    g.add_argument("--timeout", type=float, help="seconds per model request (default 60)")
+    g.add_argument(
+        "--timeout",
+        type=float,
+        help="seconds one model request may take in all, from connecting to the last byte of the "
+        "reply (per attempt; default 60)",
+    )
     g.add_argument("--max-retries", type=int, help="retries on 429/5xx/connection errors (default 4)")
     g.add_argument("--config", help="TOML settings file (default: $METAMEMORY_CONFIG or ./metamemory.toml)")
 
@@ -40,7 +53,7 @@ def backend_settings(args: argparse.Namespace, **extra: Any) -> Settings:
     :func:`add_backend_flags`."""
     from ..config import load_settings
 
-    return load_settings(
+    settings = load_settings(
         args.config,
         embedder=args.embedder,
         base_url=args.base_url,
@@ -49,3 +62,32 @@ def backend_settings(args: argparse.Namespace, **extra: Any) -> Settings:
         max_retries=args.max_retries,
         **extra,
     )
+    check_backend_limits(settings.timeout, settings.max_retries)
+    return settings
+
+
+def check_backend_limits(timeout: Any, max_retries: Any) -> None:
+    """Raise MetamemoryError (one line naming the flag) for a timeout that is not a finite number
+    of seconds above 0 or a retry count that is not a whole number >= 0."""
+    number = isinstance(timeout, int | float) and not isinstance(timeout, bool)
+    if not number or not math.isfinite(timeout) or timeout <= 0:
+        raise MetamemoryError(
+            f"--timeout must be a number of seconds above 0, e.g. 60; got {timeout!r:.40} "
+            "(from the flag or timeout in the config file)"
+        )
+    if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
+        raise MetamemoryError(
+            f"--max-retries must be a whole number >= 0, e.g. 4; got {max_retries!r:.40} "
+            "(from the flag or max_retries in the config file)"
+        )
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value

@@ -12,7 +12,7 @@ from ..backends.base import parse_json_object
 from ..errors import BackendError
 from ..prompts import load_prompt
 from ..types import MemoryRecord
-from .base import Tool, require_valid
+from .base import Tool, llm_schema, require_valid
 from .context import ToolContext
 from .results import Candidate, SrrResult
 
@@ -100,6 +100,6 @@ def srr_tool(ctx: ToolContext) -> Tool:
         description="Spatial-range retrieval: fetch every memory within `radius` metres of (x, y), keep the "
         "k whose captions best match the target, and check each (raw image with a VLM, else caption). Use "
         "it when SSR did not verify the target but you know a place likely near it.",
-        parameters=SCHEMA,
+        parameters=llm_schema(SCHEMA),  # a smaller k than planners get: each is checked
         fn=lambda **kw: range_retrieval(ctx, **kw),
     )

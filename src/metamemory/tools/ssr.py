@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..store.base import Filter
-from .base import Tool, require_valid
+from .base import Tool, llm_schema, require_valid
 from .context import ToolContext
 from .results import Candidate, SsrResult
 
@@ -81,6 +81,6 @@ def ssr_tool(ctx: ToolContext) -> Tool:
         "description; each is checked (against its raw image when a VLM is available, else against its "
         "caption: verified true/false, verified_by image/caption). Returns candidates with positions "
         "(x, y), similarity and time. Always call this first.",
-        parameters=SCHEMA,
+        parameters=llm_schema(SCHEMA),  # a smaller k than planners get: each is checked
         fn=lambda **kw: semantic_retrieval(ctx, **kw),
     )

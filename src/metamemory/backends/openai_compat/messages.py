@@ -8,6 +8,8 @@ import io
 import json
 from typing import TYPE_CHECKING, Any
 
+from ..base import QUOTE_LIMIT, clip
+
 if TYPE_CHECKING:
     from PIL.Image import Image
 
@@ -22,20 +24,35 @@ def image_part(image: Image, quality: int = JPEG_QUALITY) -> dict[str, Any]:
     return {"type": "image_url", "image_url": {"url": f"data:image/jpeg;base64,{encoded}"}}
 
 
-def short(data: Any, limit: int = 300) -> str:
+def short(data: Any, limit: int = QUOTE_LIMIT) -> str:
     """A reply (or part of one) as at most ``limit`` characters of JSON, for error messages."""
-    text = json.dumps(data) if not isinstance(data, str) else data
-    return text if len(text) <= limit else text[:limit] + "..."
+    try:
+        text = data if isinstance(data, str) else json.dumps(data)
+    except (TypeError, ValueError):
+        text = repr(data)
+    return clip(text, limit)
+
+
+def _tokens(value: Any) -> int | None:
+    """A token count as the server sent it, if it is a plain non-negative integer; else unknown."""
+    if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
+        return value
+    return None
 
 
 def usage_tokens(reply: dict[str, Any]) -> tuple[int, int]:
-    """(prompt, completion) tokens a reply's ``usage`` reports; zeros when it reports none."""
+    """(prompt, completion) tokens a reply's ``usage`` reports; 0 for each it does not report.
+
+    Counts that are not integers (``"12"``, null, an object: servers differ) count as unknown
+    rather than failing a reply that is otherwise fine.
+    """
     usage = reply.get("usage")
     if not isinstance(usage, dict):
         return 0, 0
-    prompt = usage.get("prompt_tokens") or usage.get("total_tokens") or 0
-    completion = usage.get("completion_tokens") or 0
-    return int(prompt), int(completion)
+    prompt = _tokens(usage.get("prompt_tokens"))
+    if not prompt:  # some servers report only a total
+        prompt = _tokens(usage.get("total_tokens"))
+    return prompt or 0, _tokens(usage.get("completion_tokens")) or 0
 
 
 def text_of(content: Any) -> str | None:

@@ -9,7 +9,7 @@ import time
 from typing import TYPE_CHECKING, Any
 
 from ...errors import BackendError, MalformedReplyError
-from ..base import LLM, ChatReply, ChatVLM, Embedder, ToolCall
+from ..base import LLM, ChatReply, ChatVLM, Embedder, ToolCall, clip, truncate_texts
 from .client import OpenAICompatibleClient, make_client
 from .messages import image_part, short, text_of, usage_tokens, with_image_parts
 
@@ -97,7 +97,7 @@ class OpenAIVLM(_OpenAIBackend, ChatVLM):
         text = text_of(message.get("content"))
         if not text:
             refusal = message.get("refusal")
-            why = f"refused: {refusal}" if refusal else f"returned no text: {short(reply)}"
+            why = f"refused: {clip(refusal)}" if refusal else f"returned no text: {short(reply)}"
             raise MalformedReplyError(f"{self.name} {why}")
         self.usage.add(*usage_tokens(reply), seconds=seconds)
         return text
@@ -124,6 +124,7 @@ class OpenAIEmbedder(_OpenAIBackend, Embedder):
         return self._dimension
 
     def _embed(self, texts: list[str]) -> list[list[float]]:
+        texts = truncate_texts(texts)  # also when called directly, not through embed()
         vectors: list[list[float]] = []
         for start in range(0, len(texts), self.batch_size):
             vectors.extend(self._embed_batch(texts[start : start + self.batch_size]))
@@ -149,7 +150,7 @@ class OpenAIEmbedder(_OpenAIBackend, Embedder):
             ) from exc
         if indices != list(range(len(batch))):
             raise MalformedReplyError(
-                f"{self.name}: embedding indices {indices} do not cover 0..{len(batch) - 1}"
+                f"{self.name}: embedding indices {clip(indices)} do not cover 0..{len(batch) - 1}"
             )
         widths = {len(v) for v in vectors}
         if len(widths) != 1 or 0 in widths:
@@ -213,11 +214,13 @@ class OpenAILLM(_OpenAIBackend, LLM):
                 arguments = json.loads(raw_text) if raw_text.strip() else {}
             except json.JSONDecodeError as exc:
                 raise MalformedReplyError(
-                    f"{self.name}: arguments of tool call {name!r} are not valid JSON ({exc}): {raw_text!r}"
+                    f"{self.name}: arguments of tool call {clip(name)!r} are not valid JSON ({exc}): "
+                    f"{clip(raw_text)!r}"
                 ) from exc
             if not isinstance(arguments, dict):
                 raise MalformedReplyError(
-                    f"{self.name}: arguments of tool call {name!r} must be a JSON object, got {raw_text!r}"
+                    f"{self.name}: arguments of tool call {clip(name)!r} must be a JSON object, "
+                    f"got {clip(raw_text)!r}"
                 )
         return ToolCall(
             id=str(call.get("id") or f"call_{index}"), name=name, arguments=arguments, raw_arguments=raw_text
