@@ -39,3 +39,24 @@ def test_build_from_a_deeply_nested_captions_file_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2
     assert err.startswith("error:") and "nested too deeply" in err and "Traceback" not in err
+
+
+def test_a_deeply_nested_model_reply_is_a_malformed_reply():
+    from metamemory.backends.base import parse_json_object
+    from metamemory.errors import MalformedReplyError
+
+    with pytest.raises(MalformedReplyError, match="nested too deeply"):
+        parse_json_object('{"a": ' + DEEP + "}", who="vlm")
+
+
+def test_a_deeply_nested_endpoint_body_is_a_malformed_reply():
+    import httpx
+
+    from metamemory.backends.openai_compat.client import OpenAICompatibleClient
+    from metamemory.errors import MalformedReplyError
+
+    body = ('{"choices": ' + DEEP + "}").encode()
+    transport = httpx.MockTransport(lambda request: httpx.Response(200, content=body))
+    client = OpenAICompatibleClient("http://127.0.0.1:9/v1", max_retries=0, transport=transport)
+    with pytest.raises(MalformedReplyError, match="invalid JSON"):
+        client.post("/chat/completions", {"model": "m", "messages": []})

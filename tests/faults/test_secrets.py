@@ -116,3 +116,10 @@ def test_a_usage_error_echoing_the_key_is_masked(capsys):
         main(["inspect", "--memory", "m", "--api-key", KEY])
     err = capsys.readouterr().err
     assert "unrecognized arguments" in err and KEY not in err
+
+
+def test_an_error_line_carries_no_terminal_escapes(tmp_path, capsys):
+    # a path (or a server's message) with an escape sequence in it is printed inert
+    assert main(["ask", "Where is the sofa?", "--memory", str(tmp_path / "m\x1b]0;pwned\x07")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and "\x1b" not in err and "\x07" not in err

@@ -21,6 +21,7 @@ import threading
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
+from .. import jsonio
 from ..errors import MalformedReplyError
 from ..prompts import load_prompt
 
@@ -214,7 +215,7 @@ def parse_json_object(text: str, who: str = "model") -> dict[str, Any]:
     if start < 0 or end < start:
         raise MalformedReplyError(f"{who}: expected a JSON object, got {clip(text)!r}")
     try:
-        data = json.loads(text[start : end + 1])
+        data = jsonio.loads(text[start : end + 1])
     except json.JSONDecodeError as exc:
         raise MalformedReplyError(f"{who}: reply is not valid JSON ({exc}): {clip(text)!r}") from exc
     if not isinstance(data, dict):

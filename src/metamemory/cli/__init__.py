@@ -25,6 +25,7 @@ from .common import EPILOG, add_backend_flags, backend_settings, log
 from .demo import add_demo, cmd_demo
 from .evaluate import add_eval, cmd_eval
 from .inspect import add_inspect, cmd_inspect
+from .terminal import terminal_safe
 
 
 class _Parser(argparse.ArgumentParser):
@@ -97,7 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except MetamemoryError as exc:
-        print(f"error: {scrub(str(exc))}", file=sys.stderr)
+        print(f"error: {terminal_safe(scrub(str(exc)))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

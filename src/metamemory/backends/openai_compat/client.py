@@ -25,6 +25,7 @@ from typing import Any
 
 import httpx
 
+from ... import jsonio
 from ...errors import BackendError, EndpointUnreachableError, MalformedReplyError
 from ..base import clip
 
@@ -287,7 +288,7 @@ class _Reply:
         return self.body.decode("utf-8", errors="replace")
 
     def json(self) -> Any:
-        return json.loads(self.body)  # bytes: UTF-8/16/32 detected as the JSON spec allows
+        return jsonio.loads(self.body)  # bytes: UTF-8/16/32 detected as the JSON spec allows
 
 
 def check_timeout(value: Any) -> float:

@@ -8,6 +8,7 @@ import threading
 import time
 from typing import TYPE_CHECKING, Any
 
+from ... import jsonio
 from ...errors import BackendError, MalformedReplyError
 from ..base import LLM, ChatReply, ChatVLM, Embedder, ToolCall, clip, truncate_texts
 from .client import OpenAICompatibleClient, make_client
@@ -211,7 +212,7 @@ class OpenAILLM(_OpenAIBackend, LLM):
         else:
             raw_text = "" if raw is None else str(raw)
             try:
-                arguments = json.loads(raw_text) if raw_text.strip() else {}
+                arguments = jsonio.loads(raw_text) if raw_text.strip() else {}
             except json.JSONDecodeError as exc:
                 raise MalformedReplyError(
                     f"{self.name}: arguments of tool call {clip(name)!r} are not valid JSON ({exc}): "
