@@ -98,3 +98,13 @@ def test_captions_bad_file(tmp_path, text, pattern) -> None:
     path.write_text(text)
     with pytest.raises(RecordingError, match=pattern):
         CaptionsRecording(path)
+
+
+def test_captions_segment_count_is_one_per_entry_whatever_the_seconds(tmp_path) -> None:
+    # the progress bar's total: a span / seconds estimate would say 88 for these 30 entries at 1 s
+    entries = [{"caption": f"c{i}", "time": 100.0 + 3 * i, "position": [i, 0, 0]} for i in range(30)]
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(entries))
+    rec = CaptionsRecording(path)
+    for seconds in (1.0, 3.0, 10.0):
+        assert rec.segment_count(seconds) == len(list(rec.segments(seconds))) == 30

@@ -213,3 +213,9 @@ def test_tum_missing_groundtruth(tmp_path) -> None:
     (seq / "groundtruth.txt").unlink()
     with pytest.raises(RecordingError, match=r"groundtruth\.txt"):
         TumRecording(seq)
+
+
+def test_folder_segment_count_matches_the_segments(folder_recording) -> None:
+    rec = open_recording(folder_recording)
+    for seconds in (1.0, 3.0):
+        assert rec.segment_count(seconds) == len(list(rec.segments(seconds)))

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import itertools
 import logging
-import math
 import time
 import warnings
 from collections.abc import Callable, Iterator
@@ -318,9 +317,7 @@ def _progress_bar(
         return lambda n: None
     from tqdm import tqdm
 
-    span = recording.time_span()
-    total = math.floor((span[1] - span[0]) / seconds) + 1 if span else None
-    bar = tqdm(total=total, unit="seg", desc=f"building {recording.path.name}", dynamic_ncols=True)
+    bar = tqdm(total=recording.segment_count(seconds), unit="seg", desc=f"building {recording.path.name}", dynamic_ncols=True)
 
     def update(n: int | None) -> None:
         if n is None:

@@ -13,6 +13,7 @@ Caption-only recordings (a captions JSON built elsewhere) have no frames; they o
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -46,6 +47,11 @@ class Recording:
     def time_span(self) -> tuple[float, float] | None:
         """First and last timestamp if known without decoding (for progress bars)."""
         return None
+
+    def segment_count(self, seconds: float) -> int | None:
+        """How many segments :meth:`segments` will yield, if known without decoding (progress bars)."""
+        span = self.time_span()
+        return math.floor((span[1] - span[0]) / seconds) + 1 if span else None
 
     def segments(self, seconds: float = 3.0) -> Iterator[Segment]:
         """Split the frames into ``seconds``-long segments (see :mod:`metamemory.recordings.bins`)."""

@@ -97,6 +97,9 @@ class CaptionsRecording(Recording):
     def time_span(self) -> tuple[float, float]:
         return min(e[1] for e in self._entries), max(e[2] for e in self._entries)
 
+    def segment_count(self, seconds: float) -> int:
+        return len(self._entries)  # one segment per entry, whatever ``seconds``
+
     def frames(self) -> Iterator[Frame]:
         return iter(())
 
