@@ -78,7 +78,7 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, captions_file, capsys):
 
 
 def test_frames_without_a_vlm_ask_for_one(tmp_path, capsys):
-    from conftest import write_folder_recording
+    from recording_fixtures import write_folder_recording
 
     rec = write_folder_recording(tmp_path / "rec", n_frames=4)
     assert main(["build", str(rec), "--memory", str(tmp_path / "m"), "--embedder", "fake:hash-8"]) == 2

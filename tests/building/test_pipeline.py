@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from conftest import write_folder_recording
 from metamemory.backends.registry import resolve
 from metamemory.building.pipeline import build_memory
 from metamemory.errors import MemoryMismatchError
 from metamemory.memory import Memory
 from metamemory.recordings import open_recording
+from recording_fixtures import write_folder_recording
 
 
 def _build(rec_dir: Path, mem_dir: Path, **vlm_options):

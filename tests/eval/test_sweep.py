@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
-from conftest import write_unrendered_world
 from metamemory.config import Settings
 from metamemory.eval.sweep import run_sweep
 from metamemory.memory import Memory
 from metamemory.models import open_models
 from metamemory.sim.questions import write_questions
+from recording_fixtures import write_unrendered_world
 
 
 def _captions(memdir: Path) -> list[str]:

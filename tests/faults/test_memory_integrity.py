@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from conftest import write_folder_recording
 from metamemory.cli import main
 from metamemory.memory_dir import META_FILE
+from recording_fixtures import write_folder_recording
 
 FAKE = ["--vlm", "fake", "--embedder", "fake:hash-8", "--no-progress"]
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import write_unrendered_world
+from recording_fixtures import write_unrendered_world
 
 GOLDEN = Path(__file__).parent / "golden" / "small-3.json"
 TARGETS = (

@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from conftest import hand_layout
 from metamemory.backends.registry import resolve
 from metamemory.tools.base import ToolError
 from metamemory.tools.context import ToolContext
 from metamemory.tools.mi import memory_integration, mi_tool
 from metamemory.tools.srr import range_retrieval, srr_tool
 from metamemory.tools.ssr import semantic_retrieval, ssr_tool
+from recording_fixtures import hand_layout
 
 
 @pytest.fixture
