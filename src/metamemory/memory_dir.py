@@ -10,7 +10,9 @@ is built on top of it.
 
     MEMDIR/
       memory.json     {"format_version", "embedder": {"name", "dimension"}, "store_uri", "recordings",
-                       "segmenting": {"segment_seconds"}, "info"}
+                       "segmenting": {"segment_seconds"}, "info"}, and for a Milvus server
+                       "store_collection": this memory's collection there (one server holds many
+                       memories; a server memory written before it was recorded uses "memories")
       milvus.db       the Milvus Lite file (absent when store_uri points at a Milvus server)
       images/         one 2x2 tiled JPEG per segment, <segment id>.jpg
       topomap.npz     the cached topological map over the stored positions (rebuilt when stale)
@@ -132,6 +134,10 @@ class MemoryDir:
             "store_uri": uri,
             "recordings": {},
         }
+        if uri.lower().startswith(SERVER_PREFIXES):  # a collection of its own on the shared server
+            from .store.schema import memory_collection
+
+            meta["store_collection"] = memory_collection(root.absolute().name)
         memory = cls(root, meta, embedder)
         memory.save_meta()
         return memory
@@ -219,7 +225,15 @@ class MemoryDir:
     def _open_store(self) -> MemoryStore:
         from .store import open_store
 
+        if (collection := self.store_collection) is not None:
+            return open_store(self.store_uri, self.dimension, collection)
         return open_store(self.store_uri, self.dimension)
+
+    @property
+    def store_collection(self) -> str | None:
+        """This memory's collection on a Milvus server, or None for the store's default (a Lite
+        file, the in-process store, a server memory written before collections were recorded)."""
+        return self.meta.get("store_collection")
 
     def stored_count(self) -> int:
         """How many segments memory.json records as stored (the sum over its recordings)."""
@@ -340,7 +354,7 @@ class MemoryDir:
 
     def set_info(self, key: str, value: Any) -> None:
         """Keep a fact about how the memory was made (e.g. the simulated captioner's drop rate)."""
-        if key in ("format_version", "embedder", "store_uri", "recordings", "segmenting"):
+        if key in ("format_version", "embedder", "store_uri", "store_collection", "recordings", "segmenting"):
             raise MetamemoryError(f"{key!r} is part of the memory's layout; it cannot be set as info")
         self.meta.setdefault("info", {})[key] = value
         self.save_meta()

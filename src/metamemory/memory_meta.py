@@ -109,6 +109,9 @@ def check_meta(meta: dict[str, Any], path: Path) -> None:
             "a file name inside the memory directory or a server URI",
             meta.get("store_uri"),
         )
+    collection = meta.get("store_collection", "memories")  # absent: a Lite file, or an older memory
+    if not isinstance(collection, str) or not collection:
+        raise _bad(path, "store_collection", "the memory's Milvus collection name", collection)
     recordings = meta.setdefault("recordings", {})
     if not isinstance(recordings, dict):
         raise _bad(path, "recordings", "an object of recording id -> entry", recordings)

@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from metamemory.types import MemoryRecord
 
 DIM = 8
+BACKENDS = ["lite", "server"]  # where a Milvus test runs: a Lite file, or the loopback server
+_names = itertools.count()
+
+
+def fresh_name(prefix: str) -> str:
+    """A collection name no other test of the session uses (they share one Lite file per module
+    and one server per session)."""
+    return f"{prefix}{next(_names)}"
 
 
 def unit(v) -> np.ndarray:
@@ -39,12 +49,12 @@ def assert_same(a: MemoryRecord, b: MemoryRecord) -> None:
             assert getattr(a, name) == getattr(b, name), name
 
 
-def old_schema_collection(path: str, collection: str, dimension: int) -> None:
+def old_schema_collection(uri: str, collection: str, dimension: int) -> None:
     """A collection with the schema metamemory wrote before hybrid retrieval (frozen here on purpose:
-    no analysed caption, no sparse field, no BM25 function)."""
+    no analysed caption, no sparse field, no BM25 function), in a Lite file or on a server."""
     from pymilvus import DataType, MilvusClient
 
-    client = MilvusClient(uri=path)
+    client = MilvusClient(uri=uri)
     try:
         schema = MilvusClient.create_schema(auto_id=False, enable_dynamic_field=False)
         schema.add_field("id", DataType.VARCHAR, max_length=128, is_primary=True)

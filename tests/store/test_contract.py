@@ -1,25 +1,23 @@
 """The MemoryStore contract, run against every implementation: Milvus Lite with its position cache,
-Milvus without it (the code path of a Milvus server), and the in-memory store.
+Milvus Lite without it, a real Milvus server (milvus-lite's gRPC server on a loopback port, see
+conftest.py: the server code path end to end) and the in-memory store.
 
-Milvus Lite starts a server subprocess per file (~1 s), so the Milvus variants share one file and
-get a fresh collection per test.
+Milvus Lite starts a server subprocess per file (~1 s), so the Lite variants share one file, the
+server variant one server, and each test gets a fresh collection.
 """
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
-from store_helpers import DIM, assert_same, old_schema_collection, record, unit
+from store_helpers import DIM, assert_same, fresh_name, old_schema_collection, record, unit
 
 from metamemory.errors import StoreError
 from metamemory.store import Filter, MemoryStore, open_store
 from metamemory.store.in_memory import InMemoryStore
 from metamemory.types import MemoryRecord
 
-_names = itertools.count()
-KINDS = ["milvus-cache", "milvus-nocache", "memory"]
+KINDS = ["milvus-cache", "milvus-nocache", "milvus-server", "memory"]
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +38,10 @@ def make_store(kind: str, request) -> MemoryStore:
         return InMemoryStore(DIM)
     from metamemory.store.milvus import MilvusStore
 
+    if kind == "milvus-server":
+        return MilvusStore(request.getfixturevalue("milvus_server"), DIM, collection=fresh_name("c"))
     db = request.getfixturevalue("shared_db")
-    return MilvusStore(str(db), DIM, collection=f"c{next(_names)}", cache=kind == "milvus-cache")
+    return MilvusStore(str(db), DIM, collection=fresh_name("c"), cache=kind == "milvus-cache")
 
 
 @pytest.fixture(params=KINDS)
@@ -51,19 +51,22 @@ def store(request):
     s.close()
 
 
-@pytest.fixture(params=["milvus", "memory"])
+@pytest.fixture(params=["milvus", "milvus-server", "memory"])
 def old_store(request):
-    """A store without a text index: a Milvus collection of the schema before hybrid retrieval, or
-    an in-memory store made without one."""
+    """A store without a text index: a Milvus collection (in a Lite file or on the server) of the
+    schema before hybrid retrieval, or an in-memory store made without one."""
     if request.param == "memory":
         s = InMemoryStore(DIM, supports_text=False)
     else:
         from metamemory.store.milvus import MilvusStore
 
-        db = request.getfixturevalue("shared_db")
-        name = f"old{next(_names)}"
-        old_schema_collection(str(db), name, DIM)
-        s = MilvusStore(str(db), DIM, collection=name)
+        if request.param == "milvus-server":
+            uri = request.getfixturevalue("milvus_server")
+        else:
+            uri = str(request.getfixturevalue("shared_db"))
+        name = fresh_name("old")
+        old_schema_collection(uri, name, DIM)
+        s = MilvusStore(uri, DIM, collection=name)
     yield s
     s.close()
 

@@ -2,13 +2,16 @@
 their caches, the schema before hybrid retrieval, text search on long captions, the fusion checked
 against Milvus' own rankers, the vector preload, a TCP server, opening and damage errors.
 
-Milvus Lite starts a server subprocess per file (~1 s), so most tests share one file and get a
-fresh collection each; tests about opening, closing and reopening use their own file.
+Tests whose behaviour must be the same on a Lite file and on a Milvus server run on both (the
+``backend`` parameter: ``lite`` or ``server``, the loopback server of conftest.py); those about
+the file itself (its lock, another process, damage, a killed process, the process caches) are
+Lite-only. Milvus Lite starts a server subprocess per file (~1 s), so most tests share one file
+(or the one server) and get a fresh collection each; tests about opening, closing and reopening
+a Lite file use their own file.
 """
 
 from __future__ import annotations
 
-import itertools
 import os
 import subprocess
 import sys
@@ -21,14 +24,20 @@ import pytest
 pytest.importorskip("pymilvus")
 pytest.importorskip("milvus_lite")
 
-from store_helpers import DIM, assert_same, old_schema_collection, record, unit  # noqa: E402
+from store_helpers import (  # noqa: E402
+    BACKENDS,
+    DIM,
+    assert_same,
+    fresh_name,
+    old_schema_collection,
+    record,
+    unit,
+)
 
 from metamemory.errors import MemoryMismatchError, StoreError  # noqa: E402
 from metamemory.store import MemoryStore, open_store, text_search_status  # noqa: E402
 from metamemory.store.milvus import MilvusStore  # noqa: E402
 from metamemory.store.rows import MAX_CAPTION_BYTES  # noqa: E402
-
-_names = itertools.count()
 
 
 @pytest.fixture(scope="module")
@@ -40,17 +49,39 @@ def shared_db(tmp_path_factory):
     keeper.close()
 
 
-@pytest.fixture(params=[True, False], ids=["cache", "nocache"])
-def store(request, shared_db):
-    """A fresh, empty collection; with the position cache and without (the server code path)."""
-    s = MilvusStore(str(shared_db), DIM, collection=f"t{next(_names)}", cache=request.param)
+@pytest.fixture(params=BACKENDS)
+def uri(request):
+    """Where a test's Milvus lives: the module's Lite file, or the loopback Milvus server."""
+    if request.param == "server":
+        return request.getfixturevalue("milvus_server")
+    return str(request.getfixturevalue("shared_db"))
+
+
+@pytest.fixture(params=["cache", "nocache", "server"])
+def store(request):
+    """A fresh, empty collection: in the Lite file with the position cache and without it, and on
+    the Milvus server (no caches)."""
+    if request.param == "server":
+        s = MilvusStore(request.getfixturevalue("milvus_server"), DIM, collection=fresh_name("t"))
+    else:
+        shared_db = request.getfixturevalue("shared_db")
+        s = MilvusStore(str(shared_db), DIM, collection=fresh_name("t"), cache=request.param == "cache")
     yield s
     s.close()
 
 
 @pytest.fixture
 def cached(shared_db):
-    s = MilvusStore(str(shared_db), DIM, collection=f"t{next(_names)}")
+    """A fresh collection in the Lite file, with its process caches (Lite-only tests)."""
+    s = MilvusStore(str(shared_db), DIM, collection=fresh_name("t"))
+    yield s
+    s.close()
+
+
+@pytest.fixture
+def either(uri):
+    """A fresh collection with the store's defaults, in the Lite file (caches on) or on the server."""
+    s = MilvusStore(uri, DIM, collection=fresh_name("t"))
     yield s
     s.close()
 
@@ -63,8 +94,21 @@ def test_is_a_memory_store_and_open_store_picks_it(tmp_path):
         assert isinstance(s, MilvusStore)
         assert isinstance(s, MemoryStore)
         assert s.uri == str((tmp_path / "m.db").resolve())
+        assert s.collection == "memories"
         assert s.count() == 0
         assert s.supports_text and text_search_status(s) == "BM25 (Milvus full-text)"
+
+
+def test_open_store_on_a_server_takes_the_uri_as_given_and_a_collection(milvus_server):
+    name = fresh_name("named")
+    with open_store(milvus_server, DIM, collection=name) as s:
+        assert isinstance(s, MilvusStore)
+        assert (s.uri, s.collection, s._conn.text_collection) == (milvus_server, name, f"{name}_text")
+        assert s.count() == 0 and s.supports_text
+        assert {name, f"{name}_text"} <= set(s._conn.client.list_collections())
+    for bad in ("has-dash", "1digit", "a b", "", "x" * 251):
+        with pytest.raises(StoreError, match="collection name"):
+            open_store(milvus_server, DIM, collection=bad)
 
 
 def test_records_milvus_cannot_hold_are_refused(store):
@@ -77,23 +121,24 @@ def test_records_milvus_cannot_hold_are_refused(store):
     assert store.count() == 0
 
 
-def test_long_captions_are_truncated_at_a_character_boundary(cached):
+def test_long_captions_are_truncated_at_a_character_boundary(either):
     euro = "€" * 30_000  # 90 000 bytes; 65535 is not a multiple of 3
     with pytest.warns(UserWarning, match="truncated"):
-        cached.add([record(1, caption=euro), record(2, caption="a" * 70_000)])
-    one, two = cached.get(["rec-000001", "rec-000002"])
+        either.add([record(1, caption=euro), record(2, caption="a" * 70_000)])
+    one, two = either.get(["rec-000001", "rec-000002"])
     assert one.caption == "€" * (MAX_CAPTION_BYTES // 3)
     assert two.caption == "a" * MAX_CAPTION_BYTES
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        cached.add([record(3, caption="é" * (MAX_CAPTION_BYTES // 2))])  # 65534 bytes: kept whole
-    assert cached.get(["rec-000003"])[0].caption == "é" * (MAX_CAPTION_BYTES // 2)
+        either.add([record(3, caption="é" * (MAX_CAPTION_BYTES // 2))])  # 65534 bytes: kept whole
+    assert either.get(["rec-000003"])[0].caption == "é" * (MAX_CAPTION_BYTES // 2)
 
 
-def test_two_stores_on_one_file_share_their_cache(shared_db):
-    name = f"t{next(_names)}"
-    a = MilvusStore(str(shared_db), DIM, collection=name)
-    b = MilvusStore(str(shared_db), DIM, collection=name)
+def test_two_stores_on_one_collection_see_each_others_writes(uri):
+    """In one process on a Lite file (they share its cache), or as two clients of a server."""
+    name = fresh_name("t")
+    a = MilvusStore(uri, DIM, collection=name)
+    b = MilvusStore(uri, DIM, collection=name)
     try:
         a.add([record(1, x=1.0)])
         assert a.positions()[0] == ["rec-000001"]
@@ -128,7 +173,7 @@ def gpt_like(rng: np.random.Generator, words: int) -> str:
     return " ".join(out)
 
 
-def test_long_captions_are_analysed_whole_and_score_as_in_memory(cached):
+def test_long_captions_are_analysed_whole_and_score_as_in_memory(either):
     from metamemory.store.in_memory import InMemoryStore
 
     rng = np.random.default_rng(4)
@@ -139,14 +184,14 @@ def test_long_captions_are_analysed_whole_and_score_as_in_memory(cached):
     assert max(len(c.encode()) for c in captions) <= MAX_CAPTION_BYTES
     assert sorted(len(c) for c in captions)[20] > 3000
     recs = [record(i, caption=c) for i, c in enumerate(captions)]
-    cached.add(recs)
+    either.add(recs)
     memory = InMemoryStore(DIM)
     memory.add(recs)
-    (hit,) = cached.search_text("zeppelin", 5)  # its last words, 65 KB in
+    (hit,) = either.search_text("zeppelin", 5)  # its last words, 65 KB in
     assert hit.record.id == "rec-000005" and hit.record.caption == captions[5]
-    assert [h.record.id for h in cached.search_text("police", 5)] == ["rec-000007", "rec-000006"]
+    assert [h.record.id for h in either.search_text("police", 5)] == ["rec-000007", "rec-000006"]
     for query in ("yellow bench near the exit", "a metal locker", "zeppelin", "grey tiles on the wall"):
-        milvus = [(h.record.id, h.score) for h in cached.search_text(query, 10)]
+        milvus = [(h.record.id, h.score) for h in either.search_text(query, 10)]
         mine = [(h.record.id, h.score) for h in memory.search_text(query, 10)]
         assert [i for i, _ in milvus] == [i for i, _ in mine], query
         np.testing.assert_allclose([s for _, s in milvus], [s for _, s in mine], rtol=1e-4)
@@ -172,7 +217,7 @@ def _legs(client, name: str, query, text: str, depth: int):
     return [(h["id"], h["distance"]) for h in dense[0]], [(h["id"], h["distance"]) for h in lexical[0]]
 
 
-def test_rrf_fusion_is_milvus_rrf_ranker(cached):
+def test_rrf_fusion_is_milvus_rrf_ranker(either):
     """Our in-process RRF gives the scores Milvus' own hybrid_search with RRFRanker(60) gives (on
     one collection holding both fields), and the store, with its text in a collection of its own,
     gives the same fused scores."""
@@ -181,8 +226,8 @@ def test_rrf_fusion_is_milvus_rrf_ranker(cached):
     from metamemory.store.fusion import candidates, fuse
 
     recs, query = _haystack(200, seed=9)
-    cached.add(recs)
-    client, name = cached._conn.client, f"one{next(_names)}"
+    either.add(recs)
+    client, name = either._conn.client, fresh_name("one")
     _one_collection(client, name, recs)
     for text in ("yellow police call pole", "police stairs", "emergency box by the stairs"):  # no ties
         depth = candidates(10)
@@ -198,11 +243,11 @@ def test_rrf_fusion_is_milvus_rrf_ranker(cached):
         assert {i for i, s in ours.items() if s > kth + 1e-9} <= set(theirs), text  # ties at the cut aside
         for i in set(ours) & set(theirs):
             assert ours[i] == pytest.approx(theirs[i], abs=1e-6)
-        got = {h.record.id: h.score for h in cached.hybrid_search(query, text, 10)}
+        got = {h.record.id: h.score for h in either.hybrid_search(query, text, 10)}
         assert got == pytest.approx(ours)
 
 
-def test_why_weighted_fusion_is_not_left_to_milvus_lite(cached):
+def test_why_weighted_fusion_is_not_left_to_milvus_lite(either):
     """Milvus Lite 2.5.1's WeightedRanker normalises the IP term as we do, but a BM25 score as if
     it were a distance (1 - 2 atan(s) / pi): the better the text match, the lower its share. If this
     fails, Milvus Lite changed: the in-process fusion could go back to the library."""
@@ -211,7 +256,7 @@ def test_why_weighted_fusion_is_not_left_to_milvus_lite(cached):
     from pymilvus import AnnSearchRequest, WeightedRanker
 
     recs, query = _haystack(60, seed=3)
-    client, name = cached._conn.client, f"one{next(_names)}"
+    client, name = either._conn.client, fresh_name("one")
     _one_collection(client, name, recs)
     text = "yellow police call pole"
     dense, lexical = (dict(leg) for leg in _legs(client, name, query, text, 60))
@@ -243,7 +288,7 @@ def _haystack(n: int, seed: int):
 def test_dense_leg_from_the_vector_cache_gives_milvus_results(shared_db):
     from metamemory.store.base import Filter
 
-    name = f"t{next(_names)}"
+    name = fresh_name("t")
     plain = MilvusStore(str(shared_db), DIM, collection=name, vector_cache=False)
     cached = MilvusStore(str(shared_db), DIM, collection=name)
     try:
@@ -324,45 +369,48 @@ def test_a_memory_built_before_hybrid_retrieval(tmp_path, capsys):
     }
 
 
-def test_text_and_hybrid_search_on_a_milvus_server(tmp_path):
+def test_text_and_hybrid_search_on_a_milvus_server(milvus_server):
     """The server code path (no caches), against milvus-lite's own gRPC server on a TCP port."""
-    import socket
+    with MilvusStore(milvus_server, DIM, collection=fresh_name("t"), connect_timeout=30) as s:
+        assert not s._conn.lite and s._conn.path is None
+        assert s.supports_text and not s.load_vectors()
+        recs, query = _haystack(80, seed=5)
+        s.add(recs)
+        assert s.search_text("police", 3)[0].record.caption.endswith("POLICE HELP")
+        hits = s.hybrid_search(query, "yellow police call pole", 5)
+        assert any(h.lexical for h in hits) and all(h.dense is not None for h in hits)
+        assert len(s.captions()[0]) == 80
+        assert not s._shared.positions and not s._shared.vectors  # nothing cached for a server
 
-    from milvus_lite.server import Server
 
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    server = Server(str(tmp_path / "served.db"), address=f"127.0.0.1:{port}")
-    assert server.init() and server.start()
-    try:
-        with MilvusStore(f"http://127.0.0.1:{port}", DIM, connect_timeout=30) as s:
-            assert s.supports_text and not s.load_vectors()
-            recs, query = _haystack(80, seed=5)
-            s.add(recs)
-            assert s.search_text("police", 3)[0].record.caption.endswith("POLICE HELP")
-            hits = s.hybrid_search(query, "yellow police call pole", 5)
-            assert any(h.lexical for h in hits) and all(h.dense is not None for h in hits)
-            assert len(s.captions()[0]) == 80
-    finally:
-        server.stop()
+@pytest.mark.parametrize("scheme", ["tcp", "grpc", "HTTP"])
+def test_a_server_is_reached_by_every_server_scheme(milvus_server, scheme):
+    uri = f"{scheme}://{milvus_server.removeprefix('http://')}"
+    with MilvusStore(uri, DIM, collection=fresh_name("scheme")) as s:
+        assert s.uri == uri and not s._conn.lite
+        s.add([record(1)])
+        assert s.count() == 1
 
 
 # ---- opening, persistence and errors -------------------------------------------------------
 
 
-def test_persists_after_close_and_reopen(tmp_path):
-    path = str(tmp_path / "mem.db")
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_persists_after_close_and_reopen(tmp_path, request, backend):
+    if backend == "server":  # a collection of its own on the one server, reopened by new clients
+        path, name = request.getfixturevalue("milvus_server"), fresh_name("reopen")
+    else:
+        path, name = str(tmp_path / "mem.db"), "memories"
     recs = [record(i, x=float(i), y=2.0 * i) for i in range(20)]
-    with MilvusStore(path, DIM) as s:
+    with MilvusStore(path, DIM, name) as s:
         s.add(recs)
-    with MilvusStore(path, DIM) as s:
+    with MilvusStore(path, DIM, name) as s:
         assert s.count() == 20
         assert_same(recs[7], s.get(["rec-000007"])[0])
         assert [r.id for r in s.within(3.0, 6.0, 0.1)] == ["rec-000003"]
     with pytest.raises(MemoryMismatchError, match="8-d"):
-        MilvusStore(path, 16)
-    with MilvusStore(path, DIM) as s:  # a failed open released the file
+        MilvusStore(path, 16, name)
+    with MilvusStore(path, DIM, name) as s:  # a failed open released the file
         assert s.count() == 20
 
 
@@ -466,12 +514,12 @@ def test_missing_pymilvus_says_what_to_install(monkeypatch, tmp_path):
         MilvusStore(str(tmp_path / "m.db"), DIM)
 
 
-def test_text_index_false_creates_the_schema_from_before_hybrid_retrieval(shared_db):
+def test_text_index_false_creates_the_schema_from_before_hybrid_retrieval(uri):
     """The benchmarks' reference: a dense-only collection exactly like the frozen old schema."""
-    plain = MilvusStore(str(shared_db), DIM, collection=f"t{next(_names)}", text_index=False)
-    old_name = f"old{next(_names)}"
-    old_schema_collection(str(shared_db), old_name, DIM)
-    old = MilvusStore(str(shared_db), DIM, collection=old_name)
+    plain = MilvusStore(uri, DIM, collection=fresh_name("t"), text_index=False)
+    old_name = fresh_name("old")
+    old_schema_collection(uri, old_name, DIM)
+    old = MilvusStore(uri, DIM, collection=old_name)
     try:
 
         def fields(store):
@@ -480,7 +528,7 @@ def test_text_index_false_creates_the_schema_from_before_hybrid_retrieval(shared
 
         assert not plain.supports_text and not old.supports_text
         assert fields(plain) == fields(old)
-        with_text = MilvusStore(str(shared_db), DIM, collection=f"t{next(_names)}")
+        with_text = MilvusStore(uri, DIM, collection=fresh_name("t"))
         try:  # the text lives beside the main collection, whose schema is the one from before
             assert with_text.supports_text and fields(with_text) == fields(old)
         finally:

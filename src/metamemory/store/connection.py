@@ -24,6 +24,7 @@ from .schema import (
     TEXT_FIELD,
     TEXT_INDEXES,
     check_collection,
+    check_collection_name,
     check_text_collection,
     create_collection,
     create_text_collection,
@@ -57,7 +58,7 @@ class Connection:
         self, uri: str, dimension: int, collection: str, connect_timeout: float, text_index: bool = True
     ) -> None:
         self.dimension = dimension
-        self.collection = collection
+        self.collection = check_collection_name(collection)
         self.text_collection = text_collection(collection)
         self.lite = not str(uri).lower().startswith(SERVER_SCHEMES)
         self.supports_text = False

@@ -51,7 +51,7 @@ from .rows import (
     to_row,
     unique,
 )
-from .schema import TEXT_FIELDS
+from .schema import DEFAULT_COLLECTION, TEXT_FIELDS
 
 log = logging.getLogger(__name__)
 
@@ -73,7 +73,8 @@ class MilvusStore:
     (default: on for a Lite file, off for a server, whose data other clients may change).
     ``text_index`` False creates a new collection without the BM25 index (dense only, the schema
     before hybrid retrieval; an existing collection keeps what it has). ``connect_timeout`` bounds
-    the wait for a server (seconds).
+    the wait for a server (seconds). ``collection`` names the main collection (the text one is
+    ``<collection>_text``); memories sharing a server each need their own (see :mod:`.schema`).
     """
 
     text_engine = "Milvus full-text"
@@ -82,7 +83,7 @@ class MilvusStore:
         self,
         uri: str,
         dimension: int,
-        collection: str = "memories",
+        collection: str = DEFAULT_COLLECTION,
         *,
         cache: bool | None = None,
         vector_cache: bool | None = None,

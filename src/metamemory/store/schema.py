@@ -12,11 +12,19 @@ from it, and x, y, time for filters. It is a collection of its own because the s
 main collection slowed every dense search, get and range query there by 10-15 % (Milvus Lite 2.5.1,
 100k records, measured here). A memory built before has none: it opens and searches as before and
 reports no text search (``supports_text`` False).
+
+Collection names: a Lite file holds one memory, in ``memories`` (and ``memories_text``). A Milvus
+server holds many: each memory directory built into one records a collection name of its own in
+``memory.json`` (:func:`memory_collection`, e.g. ``memories_kitchen_0f3a9c2b71d4``), so memories
+on one server never see, count or delete each other's records. A server memory written before
+that uses ``memories``.
 """
 
 from __future__ import annotations
 
 import logging
+import re
+import secrets
 import time
 import warnings
 from collections.abc import Callable
@@ -41,8 +49,34 @@ TEXT_INDEXES = {TEXT_FIELD: ("SPARSE_INVERTED_INDEX", "BM25")}
 Call = Callable[..., Any]
 
 
+DEFAULT_COLLECTION = "memories"
+TEXT_SUFFIX = "_text"
+# Milvus' rule for collection names (letters, digits, underscores; no digit first; 255 at most),
+# leaving room for the text collection's suffix
+_COLLECTION_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+MAX_COLLECTION_NAME = 255 - len(TEXT_SUFFIX)
+
+
 def text_collection(collection: str) -> str:
-    return f"{collection}_text"
+    return f"{collection}{TEXT_SUFFIX}"
+
+
+def check_collection_name(name: str) -> str:
+    """``name`` if Milvus accepts it and its text collection as collection names; else StoreError."""
+    if not isinstance(name, str) or not _COLLECTION_NAME.fullmatch(name) or len(name) > MAX_COLLECTION_NAME:
+        raise StoreError(
+            f"{name!r} is not a usable Milvus collection name: letters, digits and underscores, not "
+            f"starting with a digit, at most {MAX_COLLECTION_NAME} characters"
+        )
+    return name
+
+
+def memory_collection(hint: str = "") -> str:
+    """A new collection name for one memory on a Milvus server: ``memories_<hint>_<12 hex>``, the
+    hint (a memory directory's name) reduced to lower-case letters, digits and underscores, for
+    the people who list the server's collections; the random part keeps two memories apart."""
+    slug = re.sub(r"[^a-z0-9]+", "_", str(hint).lower()).strip("_")[:40]
+    return "_".join(p for p in (DEFAULT_COLLECTION, slug, secrets.token_hex(6)) if p)
 
 
 def import_pymilvus(lite: bool) -> Any:
