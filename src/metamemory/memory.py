@@ -16,6 +16,7 @@ from .memory_dir import DEFAULT_STORE_FILE, FORMAT_VERSION, IMAGES_DIR, META_FIL
 if TYPE_CHECKING:
     from .backends.base import LLM, VLM, Embedder
     from .building.pipeline import BuildStats
+    from .serve.client import RemoteMemory
     from .types import Answer
 
 __all__ = ["DEFAULT_STORE_FILE", "FORMAT_VERSION", "IMAGES_DIR", "META_FILE", "TOPOMAP_FILE", "Memory"]
@@ -39,6 +40,17 @@ class Memory(MemoryDir):
         from .agent.ask import answer_question
 
         return answer_question(self, question, llm=llm, vlm=vlm, at=at, planner=planner, **options)
+
+    @staticmethod
+    def connect(url: str, token: str | None = None) -> RemoteMemory:
+        """A memory served by ``metamemory serve`` at ``url``: ``.ask(question, at=None)`` returns
+        the answer's JSON (what ``ask --json`` prints), ``.status()`` the server's status. ``token``
+        defaults to ``$METAMEMORY_TOKEN``. Needs nothing but the standard library (no store, no
+        models in this process)."""
+        from .serve.client import RemoteMemory
+        from .serve.security import client_token
+
+        return RemoteMemory(url, token if token is not None else client_token(None))
 
     @classmethod
     def build(

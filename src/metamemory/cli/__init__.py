@@ -25,6 +25,8 @@ from .common import EPILOG, add_backend_flags, backend_settings, log
 from .demo import add_demo, cmd_demo
 from .evaluate import add_eval, cmd_eval
 from .inspect import add_inspect, cmd_inspect
+from .mcp import add_mcp
+from .serve import add_serve, cmd_serve
 from .terminal import terminal_safe
 
 
@@ -57,7 +59,7 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
-COMMANDS = [add_build, add_inspect, add_ask, add_route, add_sim, add_eval, add_demo]
+COMMANDS = [add_build, add_inspect, add_ask, add_route, add_serve, add_sim, add_eval, add_demo, add_mcp]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -115,6 +117,7 @@ __all__ = [
     "add_eval",
     "add_inspect",
     "add_route",
+    "add_serve",
     "add_sim",
     "backend_settings",
     "build_parser",
@@ -124,6 +127,7 @@ __all__ = [
     "cmd_eval",
     "cmd_inspect",
     "cmd_route",
+    "cmd_serve",
     "format_answer",
     "log",
     "main",

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ..errors import MetamemoryError
-from .common import add_backend_flags, backend_settings, log, positive_int
+from .common import add_backend_flags, backend_settings, check_backend_limits, log, positive_int
 from .terminal import terminal_safe
 
 #: model calls (agent LLM + the tools' VLM/LLM) one question may spend, unless --max-model-calls
@@ -51,7 +51,18 @@ def add_ask(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("question", help="the question, in quotes")
-    p.add_argument("--memory", required=True, help="memory directory")
+    p.add_argument("--memory", help="memory directory (or --server)")
+    p.add_argument(
+        "--server",
+        metavar="URL",
+        help="ask a running `metamemory serve` instead, e.g. http://127.0.0.1:8765 (its models answer; "
+        "prints what a local ask prints)",
+    )
+    p.add_argument(
+        "--token-file",
+        metavar="FILE",
+        help="with --server: file holding the server's bearer token (default: $METAMEMORY_TOKEN)",
+    )
     p.add_argument("--llm", help="agent LLM, e.g. openai:gpt-4o, ollama:qwen2.5:14b (default: none -> rules)")
     p.add_argument(
         "--planner",
@@ -114,6 +125,14 @@ def _open_store_in_background(memory: Any) -> Callable[[], None]:
 
 def cmd_ask(args: argparse.Namespace) -> int:
     try:
+        if args.server is not None:
+            return _ask_server(args)
+        if args.memory is None:
+            raise MetamemoryError(
+                "ask needs --memory DIR (a memory on this machine) or --server URL (a running `metamemory serve`)"
+            )
+        if args.token_file is not None:
+            raise MetamemoryError("--token-file is for --server; a local --memory needs no token")
         return _ask(args)
     except MetamemoryError as exc:
         if args.json:  # a script reading stdout gets an answer-shaped failure, not nothing
@@ -129,6 +148,45 @@ def failure_json(question: str, reason: str) -> dict[str, Any]:
     from ..types import Answer
 
     return Answer(question, None, reason=reason).to_json()
+
+
+#: ask flags that choose how a local memory is answered; with --server the server chose at its start
+_LOCAL_ONLY = {
+    "memory": "--memory",
+    "llm": "--llm",
+    "vlm": "--vlm",
+    "map": "--map",
+    "embedder": "--embedder",
+    "base_url": "--base-url",
+    "api_key": "--api-key",
+    "max_retries": "--max-retries",
+    "config": "--config",
+}
+
+
+def _ask_server(args: argparse.Namespace) -> int:
+    """``ask --server``: the question goes to a running server; the standard library only."""
+    from ..serve.client import DEFAULT_TIMEOUT, RemoteMemory, answer_view
+    from ..serve.security import client_token
+
+    given = [flag for name, flag in _LOCAL_ONLY.items() if getattr(args, name, None) is not None]
+    if args.planner != "auto" or args.max_steps != 8 or args.max_model_calls != DEFAULT_MAX_MODEL_CALLS:
+        given.append("--planner/--max-steps/--max-model-calls")
+    if given:
+        raise MetamemoryError(
+            f"{', '.join(given)} cannot be used with --server: the server answers with the memory and "
+            "models it was started with (`metamemory serve --memory DIR --llm ... --vlm ...`); drop them"
+        )
+    timeout = args.timeout if args.timeout is not None else DEFAULT_TIMEOUT
+    check_backend_limits(timeout, 0)
+    remote = RemoteMemory(args.server, client_token(args.token_file), timeout=timeout)
+    result = remote.ask(args.question, at=args.at)
+    code = 0 if result.get("answer") is not None else 1
+    if args.json:
+        print(json.dumps(result, indent=2, default=float))
+    else:
+        print(format_answer(answer_view(result)))
+    return code
 
 
 def _ask(args: argparse.Namespace) -> int:
@@ -224,21 +282,24 @@ def cmd_route(args: argparse.Namespace) -> int:
     with Memory.open(args.memory) as memory:
         route = memory.topomap().shortest_path(args.start, args.goal)
     if route is None:
-        raise MetamemoryError(
-            f"no route from {args.start} to {args.goal}: they lie on parts of the map the recording never joined; "
-            "record a path between them or choose another goal"
-        )
+        raise MetamemoryError(no_route_message(args.start, args.goal))
     if args.json:
-        print(
-            json.dumps(
-                {
-                    "waypoints": [[float(x), float(y)] for x, y in route.waypoints],
-                    "length": float(route.length),
-                }
-            )
-        )
+        print(json.dumps(route_json(route)))
     else:
         print(f"route of {route.length:.1f} m through {len(route.waypoints)} waypoints")
         for x, y in route.waypoints:
             print(f"  {x:9.2f} {y:9.2f}")
     return 0
+
+
+def route_json(route: Any) -> dict[str, Any]:
+    """What ``route --json`` prints for a route (the server's ``GET /v1/route`` too)."""
+    return {"waypoints": [[float(x), float(y)] for x, y in route.waypoints], "length": float(route.length)}
+
+
+def no_route_message(start: tuple[float, float], goal: tuple[float, float]) -> str:
+    """Why there is no route between two points, and what to do."""
+    return (
+        f"no route from {start} to {goal}: they lie on parts of the map the recording never joined; "
+        "record a path between them or choose another goal"
+    )

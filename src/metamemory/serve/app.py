@@ -1,0 +1,319 @@
+"""The HTTP API of a served memory: FastAPI over one :class:`~.service.MemoryService`.
+
+Routes (all JSON; the OpenAPI document is at ``/openapi.json``, the interactive docs at ``/docs``):
+
+- ``POST /v1/ask`` ``{"question", "at"?: [x, y]}`` -> exactly what ``metamemory ask --json`` prints;
+- ``GET /v1/route?from=x,y&to=x,y`` -> exactly what ``metamemory route --json`` prints;
+- ``GET /v1/memories?box=&time_min=&time_max=&q=&limit=&offset=`` -> ``{"total", "truncated", "items"}``;
+- ``GET /v1/memories/{id}`` and ``GET /v1/memories/{id}/image`` (the JPEG tile);
+- ``POST /v1/segments`` (a captions-file list, or ``{"segments": [...]}``) -> ids added / already stored;
+- ``GET /v1/status``; ``GET /healthz`` (open even with a token: for load balancers).
+
+Every error is ``{"error": code, "detail": what to do, "field"?: the field at fault}`` with a 4xx
+status for a bad request (FastAPI's 422 shape is replaced), 502 when a model backend failed, 503
+when busy, and a JSON 500, logged without secrets, for anything unexpected. Every body passes
+:func:`metamemory.redact.scrub` on its way out.
+
+Extending it (the hook for the MCP server and the web page): :func:`create_app` returns the app
+and claims neither ``/`` nor ``/mcp``; :func:`mount` adds a sub-application there, behind the
+token unless ``public=True`` (a static page must load before it can send a token)::
+
+    app = create_app(service, token=token)
+    mount(app, MCP_PATH, mcp_asgi_app)                       # token required
+    mount(app, WEB_PATH, StaticFiles(directory=..., html=True), public=True)
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+from typing import Annotated, Any
+
+from fastapi import Body, FastAPI, Path, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import FileResponse, JSONResponse
+from pydantic import BaseModel, ConfigDict, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.types import ASGIApp
+
+from ..errors import MetamemoryError
+from ..redact import scrub
+from . import queries
+from .errors import ServiceError
+from .guards import MAX_BODY_BYTES, BearerAuth, BodyLimit, CatchAll
+from .ingest import MAX_SEGMENTS_PER_REQUEST, unwrap
+from .service import MAX_QUESTION_CHARS, MemoryService
+
+log = logging.getLogger("metamemory.serve")
+
+API_PREFIX = "/v1"
+#: where the MCP server is to be mounted (see :func:`mount`)
+MCP_PATH = "/mcp"
+#: where the web page is to be mounted (see :func:`mount`)
+WEB_PATH = "/"
+#: paths that need no token: liveness and the API's own description
+PUBLIC_PATHS = frozenset({"/healthz", "/openapi.json", "/docs", "/docs/oauth2-redirect"})
+
+_STATUS_CODES = {
+    400: "bad_request",
+    401: "unauthorized",
+    404: "not_found",
+    405: "method_not_allowed",
+    413: "body_too_large",
+}
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+MemoryId = Annotated[str, Path(description="a memory id as GET /v1/memories lists it", max_length=200)]
+
+
+class JSON(JSONResponse):
+    """JSON as ``ask --json`` writes it (NaN kept, numpy numbers as floats), secrets masked."""
+
+    def render(self, content: Any) -> bytes:
+        return scrub(json.dumps(content, default=float, ensure_ascii=False)).encode("utf-8")
+
+
+class AskRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    question: str = Field(
+        min_length=1,
+        max_length=MAX_QUESTION_CHARS,
+        description="the question, e.g. 'Where is the nearest fire extinguisher?'",
+    )
+    at: list[Finite] | None = Field(
+        default=None,
+        min_length=2,
+        max_length=3,
+        description="where the asker is, [x, y] in metres (route start; default: the question's or the last pose)",
+    )
+
+
+def error_body(code: str, detail: str, field: str | None = None, **extra: Any) -> dict[str, Any]:
+    body: dict[str, Any] = {"error": code, "detail": scrub(detail)}
+    if field:
+        body["field"] = field
+    body.update(extra)
+    return body
+
+
+def _field(loc: tuple[Any, ...] | list[Any]) -> str:
+    """``("body", "at", 0)`` -> ``at[0]``; ``("query", "limit")`` -> ``limit``."""
+    parts = [p for p in loc if p not in ("body", "query", "path", "header")] or ["body"]
+    out = str(parts[0])
+    for p in parts[1:]:
+        out += f"[{p}]" if isinstance(p, int) else f".{p}"
+    return out
+
+
+def _validation(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, RequestValidationError)
+    errors = exc.errors()
+    first = errors[0] if errors else {"loc": ("body",), "msg": "invalid request", "type": ""}
+    field = _field(first.get("loc", ()))
+    if first.get("type") == "json_invalid":
+        return JSON(
+            error_body("invalid_json", f"the body is not valid JSON: {first.get('msg')}", "body"), 400
+        )
+    more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
+    detail = f"field {field!r}: {first.get('msg', 'invalid')}{more}"
+    return JSON(error_body("invalid_request", detail, field), 422)
+
+
+def _service_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, ServiceError)
+    extra = {"result": exc.result} if hasattr(exc, "result") else {}
+    if exc.status >= 500:
+        log.warning("%s %s: %s", request.method, request.url.path, scrub(exc.detail))
+    return JSON(error_body(exc.code, exc.detail, exc.field, **extra), exc.status)
+
+
+def _metamemory_error(request: Request, exc: Exception) -> JSONResponse:
+    # a store or map failure the service did not foresee: the server's problem, said plainly
+    log.error("%s %s: %s", request.method, request.url.path, scrub(str(exc)))
+    return JSON(error_body("server_error", str(exc)), 500)
+
+
+def _http_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, StarletteHTTPException)
+    code = _STATUS_CODES.get(exc.status_code, "http_error")
+    detail = str(exc.detail)
+    if exc.status_code == 404:
+        detail = f"no such endpoint: {request.method} {request.url.path}; see /openapi.json"
+    return JSON(error_body(code, detail), exc.status_code, headers=getattr(exc, "headers", None))
+
+
+def _point(text: str, field: str) -> tuple[float, float]:
+    x, y = queries.parse_numbers(text, 2, field, "12.5,-3")
+    return x, y
+
+
+def create_app(
+    service: MemoryService,
+    *,
+    token: str | None = None,
+    cors_origins: list[str] | None = None,
+    max_body_bytes: int = MAX_BODY_BYTES,
+) -> FastAPI:
+    """The API over ``service``. With ``token`` every path but :data:`PUBLIC_PATHS` needs
+    ``Authorization: Bearer <token>``; ``cors_origins`` allows those browser origins (none:
+    CORS off). See the module docstring for mounting the MCP server and a web page."""
+    from .. import __version__
+
+    app = FastAPI(
+        title="metamemory",
+        version=__version__,
+        summary="Ask a robot's semantic-spatial memory where things are.",
+        default_response_class=JSON,
+        redoc_url=None,
+    )
+    app.state.service = service
+    app.state.public_paths = set(PUBLIC_PATHS)
+    app.state.public_prefixes = set()
+
+    app.add_exception_handler(RequestValidationError, _validation)
+    app.add_exception_handler(ServiceError, _service_error)
+    app.add_exception_handler(MetamemoryError, _metamemory_error)
+    app.add_exception_handler(StarletteHTTPException, _http_error)
+
+    @app.get("/healthz", tags=["service"])
+    def healthz() -> dict[str, str]:
+        """Liveness: the process answers (needs no token)."""
+        return {"status": "ok"}
+
+    @app.post(f"{API_PREFIX}/ask", tags=["ask"])
+    async def ask(request: AskRequest) -> dict[str, Any]:
+        """Answer a location question: a position, the evidence and a route, exactly as
+        ``metamemory ask --json`` prints it. 502 (with the answer-shaped failure as ``result``)
+        when a model backend failed; 503 when every worker is busy."""
+        future = service.submit_ask(request.question, tuple(request.at) if request.at is not None else None)
+        return await asyncio.wrap_future(future)
+
+    @app.get(f"{API_PREFIX}/route", tags=["ask"])
+    def route(
+        start: Annotated[str, Query(alias="from", description="start, x,y in metres", examples=["0,0"])],
+        to: Annotated[str, Query(description="goal, x,y in metres", examples=["40,12"])],
+    ) -> dict[str, Any]:
+        """The walkable route over the topological map, as ``metamemory route --json`` prints it
+        (404 ``no_route`` when the two points are not joined)."""
+        return service.route(_point(start, "from"), _point(to, "to"))
+
+    @app.get(f"{API_PREFIX}/memories", tags=["memories"])
+    def memories(
+        box: Annotated[
+            str | None, Query(description="min_x,min_y,max_x,max_y in metres", examples=["0,-5,20,5"])
+        ] = None,
+        time_min: Annotated[Finite | None, Query(description="earliest time (unix seconds)")] = None,
+        time_max: Annotated[Finite | None, Query(description="latest time (unix seconds)")] = None,
+        q: Annotated[
+            str | None,
+            Query(max_length=queries.MAX_TEXT_CHARS, description="caption text filter, best match first"),
+        ] = None,
+        limit: Annotated[int, Query(ge=1, le=queries.MAX_PAGE)] = 50,
+        offset: Annotated[int, Query(ge=0)] = 0,
+    ) -> dict[str, Any]:
+        """Stored memories in a box and time window, in time order (with ``q``: by caption match)."""
+        bounds = tuple(queries.parse_numbers(box, 4, "box", "0,-5,20,5")) if box is not None else None
+        return service.search(q, bounds, time_min, time_max, limit, offset)  # type: ignore[arg-type]
+
+    @app.get(f"{API_PREFIX}/memories/{{memory_id}}", tags=["memories"])
+    def memory(memory_id: MemoryId) -> dict[str, Any]:
+        """One memory: position, times, caption, recording and its image's URL path."""
+        return service.memory(memory_id)
+
+    @app.get(
+        f"{API_PREFIX}/memories/{{memory_id}}/image",
+        tags=["memories"],
+        response_class=FileResponse,
+        responses={
+            200: {"content": {"image/jpeg": {}}, "description": "the 2x2 tile of the segment's frames"}
+        },
+    )
+    def image(memory_id: MemoryId) -> FileResponse:
+        """The memory's tile image (JPEG); 404 ``no_image`` for caption-only memories."""
+        return FileResponse(service.image_path(memory_id), media_type="image/jpeg")
+
+    @app.post(f"{API_PREFIX}/segments", tags=["memories"])
+    def segments(
+        body: Annotated[
+            Any,  # checked by ingest.unwrap and parse_segments, whose errors name the entry and field
+            Body(
+                description=f"captioned, positioned segments as in a captions file (at most {MAX_SEGMENTS_PER_REQUEST}): "
+                "[{caption, time, position: [x, y(, z)], start_time?, end_time?, yaw?, recording?}] "
+                'or {"segments": [...]}',
+                examples=[
+                    [
+                        {
+                            "caption": "a red fire extinguisher on the wall",
+                            "time": 1700000012.5,
+                            "position": [3.2, -1.0],
+                        }
+                    ]
+                ],
+            ),
+        ],
+    ) -> dict[str, Any]:
+        """Append segments: stored (and flushed) before the reply; a segment posted again is not
+        stored twice (its id derives from its content)."""
+        return service.add_segments(unwrap(body))
+
+    @app.get(f"{API_PREFIX}/status", tags=["service"])
+    def status() -> dict[str, Any]:
+        """What the memory holds (count, extent, time span), its embedder and text search, and
+        what the service is doing (asks, ingestion)."""
+        return service.status()
+
+    # innermost first: the catch-all sees every exception; the token is checked before the body is read
+    app.add_middleware(CatchAll)
+    app.add_middleware(BodyLimit, max_bytes=max_body_bytes)
+    if token:
+        app.add_middleware(
+            BearerAuth,
+            token=token,
+            public_paths=app.state.public_paths,
+            public_prefixes=app.state.public_prefixes,
+            protected_prefixes=(API_PREFIX, MCP_PATH),
+        )
+    if cors_origins:
+        from starlette.middleware.cors import CORSMiddleware
+
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=list(cors_origins),
+            allow_methods=["GET", "POST"],
+            allow_headers=["Authorization", "Content-Type"],
+        )
+    return app
+
+
+def closing_service(app: ASGIApp, service: MemoryService) -> ASGIApp:
+    """``app``, closing ``service`` (flushing and unlocking the store) when the server shuts down,
+    before it reports the shutdown complete: uvicorn ends the process by the signal it caught, so
+    code after ``Server.run`` may never run."""
+
+    async def wrapped(scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] != "lifespan":
+            await app(scope, receive, send)
+            return
+
+        async def on_send(message: Any) -> None:
+            if message["type"] in ("lifespan.shutdown.complete", "lifespan.shutdown.failed"):
+                await asyncio.to_thread(service.close)
+                log.info("closed the memory")
+            await send(message)
+
+        await app(scope, receive, on_send)
+
+    return wrapped
+
+
+def mount(app: FastAPI, path: str, sub_app: ASGIApp, *, public: bool = False) -> None:
+    """Serve ``sub_app`` under ``path`` (e.g. :data:`MCP_PATH`, or :data:`WEB_PATH` for a static
+    page; the ``/v1`` routes keep precedence). Behind the app's token unless ``public``."""
+    app.mount(path, sub_app)
+    if public:
+        app.state.public_prefixes.add(path)
+
+
+__all__ = ["API_PREFIX", "MCP_PATH", "PUBLIC_PATHS", "WEB_PATH", "closing_service", "create_app", "mount"]

@@ -1,0 +1,60 @@
+"""The whole served app: the HTTP API, the MCP server at ``/mcp`` and the live web map at ``/``.
+
+:func:`create_app` builds the API alone (what the API tests use); :func:`service_app` adds the two
+sub-applications ``metamemory serve`` offers. The MCP app's session manager must run for as long
+as the host app does, and Starlette never runs a mounted app's lifespan, so the host's lifespan
+starts it. The web page is public (a page must load before it can send a token); everything it
+reads is under ``/v1``, which keeps the token.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI
+
+from .app import MCP_PATH, create_app, mount
+from .service import MemoryService
+
+
+def service_app(
+    service: MemoryService,
+    *,
+    token: str | None = None,
+    cors_origins: list[str] | None = None,
+    host: str = "127.0.0.1",
+    mcp: bool = True,
+    web: bool = True,
+) -> FastAPI:
+    """The API over ``service``, with the MCP server (``mcp``) and the web map (``web``).
+
+    ``host`` is where the server listens: the MCP transport's DNS-rebinding protection accepts
+    only local Host headers when it is a loopback address (the SDK's default)."""
+    app = create_app(service, token=token, cors_origins=cors_origins)
+    if mcp:
+        _add_mcp(app, service, host)
+    if web:
+        from ..webmap import mount_webmap
+
+        mount_webmap(app)
+        app.state.public_paths.add("/")  # the page loads before it can send a token
+        app.state.public_prefixes.add("/web")
+    return app
+
+
+def _add_mcp(app: FastAPI, service: MemoryService, host: str) -> None:
+    from ..mcp_server import mcp_asgi_app
+
+    mcp_app = mcp_asgi_app(service, host=host)
+    app.add_route(MCP_PATH, mcp_app, methods=["GET", "POST", "DELETE"], include_in_schema=False)
+    mount(app, MCP_PATH, mcp_app)  # "/mcp/" too (a mount alone answers "/mcp" with a redirect)
+    inner = app.router.lifespan_context
+
+    @asynccontextmanager
+    async def lifespan(scope_app: Any) -> AsyncIterator[Any]:
+        async with mcp_app.session_manager.run(), inner(scope_app) as state:
+            yield state
+
+    app.router.lifespan_context = lifespan

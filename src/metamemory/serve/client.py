@@ -1,0 +1,142 @@
+"""Asking a running ``metamemory serve`` from another process: :class:`RemoteMemory`.
+
+Standard library only (``urllib``): ``metamemory ask --server URL`` must start and answer in well
+under a second, without numpy, the store or any model. The replies are the server's JSON, the
+same that ``ask --json`` prints locally; :func:`answer_view` lets the CLI print one the way it
+prints a local answer.
+"""
+
+from __future__ import annotations
+
+import json
+import urllib.error
+import urllib.request
+from types import SimpleNamespace
+from typing import Any
+from urllib.parse import quote, urlsplit
+
+from ..errors import MetamemoryError
+
+#: seconds one request may take (an LLM agent's question may take a minute)
+DEFAULT_TIMEOUT = 300.0
+
+
+class RemoteError(MetamemoryError):
+    """The server refused or failed a request; ``status`` and ``code`` are its HTTP status and error code."""
+
+    def __init__(self, message: str, status: int = 0, code: str = "") -> None:
+        super().__init__(message)
+        self.status = status
+        self.code = code
+
+
+class RemoteMemory:
+    """A memory served by ``metamemory serve`` at ``url`` (e.g. ``http://127.0.0.1:8765``)."""
+
+    def __init__(self, url: str, token: str | None = None, *, timeout: float = DEFAULT_TIMEOUT) -> None:
+        parts = urlsplit(url.strip())
+        if parts.scheme not in ("http", "https") or not parts.netloc:
+            raise MetamemoryError(
+                f"--server must be an http(s) URL such as http://127.0.0.1:8765, got {url!r}"
+            )
+        self.url = url.strip().rstrip("/")
+        self._token = token
+        self.timeout = float(timeout)
+
+    def __repr__(self) -> str:  # never the token
+        return f"RemoteMemory({self.url!r})"
+
+    def ask(self, question: str, at: tuple[float, float] | None = None) -> dict[str, Any]:
+        """The server's answer: exactly what ``metamemory ask --json`` prints."""
+        body: dict[str, Any] = {"question": question}
+        if at is not None:
+            body["at"] = [float(at[0]), float(at[1])]
+        return self._request("POST", "/v1/ask", body)
+
+    def route(self, start: tuple[float, float], end: tuple[float, float]) -> dict[str, Any]:
+        """The walkable route: exactly what ``metamemory route --json`` prints."""
+        query = f"from={start[0]!r},{start[1]!r}&to={end[0]!r},{end[1]!r}"
+        return self._request("GET", f"/v1/route?{query}")
+
+    def memory(self, memory_id: str) -> dict[str, Any]:
+        return self._request("GET", f"/v1/memories/{quote(memory_id, safe='')}")
+
+    def add_segments(self, entries: list[dict[str, Any]]) -> dict[str, Any]:
+        """Post captions-file-shaped entries; stored on the server before this returns."""
+        return self._request("POST", "/v1/segments", entries)
+
+    def status(self) -> dict[str, Any]:
+        return self._request("GET", "/v1/status")
+
+    def _request(self, method: str, path: str, body: Any = None) -> dict[str, Any]:
+        headers = {"Accept": "application/json"}
+        data = None
+        if body is not None:
+            data = json.dumps(body).encode("utf-8")
+            headers["Content-Type"] = "application/json"
+        if self._token:
+            headers["Authorization"] = f"Bearer {self._token}"
+        request = urllib.request.Request(self.url + path, data=data, headers=headers, method=method)
+        try:
+            with urllib.request.urlopen(request, timeout=self.timeout) as reply:  # noqa: S310 - http(s) checked
+                return json.loads(reply.read())
+        except urllib.error.HTTPError as exc:
+            raise self._refused(exc) from None
+        except (urllib.error.URLError, ConnectionError) as exc:
+            reason = getattr(exc, "reason", exc)
+            raise MetamemoryError(
+                f"cannot reach a metamemory server at {self.url} ({reason}); start one with "
+                "`metamemory serve --memory DIR`, or check --server"
+            ) from None
+        except TimeoutError:
+            raise MetamemoryError(
+                f"{self.url} did not answer within {self.timeout:g} s; pass a longer --timeout"
+            ) from None
+        except ValueError as exc:  # not JSON: not a metamemory server
+            raise MetamemoryError(
+                f"{self.url} did not reply with JSON ({exc}); is it a metamemory server?"
+            ) from None
+
+    def _refused(self, exc: urllib.error.HTTPError) -> RemoteError:
+        try:
+            error = json.loads(exc.read())
+            code, detail = str(error.get("error", "")), str(error.get("detail", ""))
+        except (ValueError, AttributeError, OSError):
+            code, detail = "", exc.reason or ""
+        hint = ""
+        if exc.code == 401 and "token" not in detail:
+            hint = " (pass --token-file FILE with the server's token, or set METAMEMORY_TOKEN)"
+        return RemoteError(
+            f"the server at {self.url} refused: {detail or code or exc.code}{hint}", exc.code, code
+        )
+
+
+def answer_view(result: dict[str, Any]) -> Any:
+    """An answer's JSON (``ask --json``) as an object :func:`metamemory.cli.ask.format_answer` prints
+    the way it prints a local :class:`~metamemory.types.Answer`."""
+    ns = SimpleNamespace
+    answer = result.get("answer")
+    route = result.get("route") or {}
+    start = route.get("start")
+    totals = (result.get("trace") or {}).get("totals")
+    return ns(
+        position=None if answer is None else (answer["x"], answer["y"]),
+        reason=result.get("reason") or "",
+        reasoning=result.get("reasoning") or "",
+        evidence=[ns(**e) for e in result.get("evidence", [])],
+        route=[tuple(p) for p in route.get("waypoints", [])],
+        route_length=route.get("length"),
+        route_start=None
+        if start is None
+        else ns(
+            x=start["x"],
+            y=start["y"],
+            source=start["source"],
+            name=start.get("name", ""),
+            note=start.get("note", ""),
+        ),
+        trace=None if totals is None else ns(totals=lambda: totals),
+    )
+
+
+__all__ = ["DEFAULT_TIMEOUT", "RemoteError", "RemoteMemory", "answer_view"]

@@ -1,0 +1,140 @@
+"""The live web map in a real browser: Debian's chromium, headless, driven by Playwright (its own
+browser download is never used). The page is served by a real uvicorn server on 127.0.0.1; the
+test asks a question through the page and checks that the answer marker and the route are drawn
+where the answer says, and that clicking a memory shows its caption.
+
+Without /usr/bin/chromium the test is skipped, unless METAMEMORY_REQUIRE_BROWSER=1 (set by
+``.ci/run``, which installs chromium) makes that a failure.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from metamemory.cli import main
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",  # this machine's closed network refuses Chromium's own calls
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+QUESTION = "Where is the red vending machine?"
+VENDING = (10.0, 0.0)
+
+
+def _need_browser() -> None:
+    if not Path(CHROMIUM).exists():
+        if os.environ.get("METAMEMORY_REQUIRE_BROWSER") == "1":
+            pytest.fail(f"{CHROMIUM} is missing: install Debian's chromium (apt-get install chromium)")
+        pytest.skip("no chromium here (apt-get install chromium to run the browser test)")
+    pytest.importorskip("playwright.sync_api")
+
+
+@pytest.fixture
+def memory_dir(tmp_path: Path) -> Path:
+    entries = [
+        {"caption": "a corridor with grey walls", "time": 100.0 + 3 * i, "position": [2.0 * i, 0.0, 0.0]}
+        for i in range(30)
+    ]
+    entries[5]["caption"] = "a red vending machine next to a door"
+    captions = tmp_path / "captions.json"
+    captions.write_text(json.dumps(entries))
+    mem = tmp_path / "mem"
+    assert main(["-q", "build", str(captions), "--memory", str(mem), "--embedder", "fake:hash-64"]) == 0
+    return mem
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def server(memory_dir: Path):
+    import uvicorn
+
+    from metamemory.config import load_settings
+    from metamemory.serve.assemble import service_app
+    from metamemory.serve.service import MemoryService
+
+    service = MemoryService.open(memory_dir, load_settings(embedder="fake:hash-64"))
+    app = service_app(service)  # what `metamemory serve` runs: API, MCP and the page
+    port = _free_port()
+    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on")
+    srv = uvicorn.Server(config)
+    thread = threading.Thread(target=srv.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not srv.started:
+        assert time.monotonic() < deadline, "uvicorn did not start within 30 s"
+        time.sleep(0.05)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        srv.should_exit = True
+        thread.join(timeout=15)
+        service.close()
+
+
+def test_a_question_asked_through_the_page_draws_its_answer_and_route(server, tmp_path):
+    _need_browser()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1100, "height": 700})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(server + "/", timeout=20_000)
+            page.wait_for_function("document.getElementById('status').textContent.startsWith('30 memories')")
+            page.fill("#question", QUESTION)
+            page.click("#ask")
+            page.wait_for_function("document.getElementById('map').dataset.answer", timeout=20_000)
+            x, y = (float(v) for v in page.eval_on_selector("#map", "c => c.dataset.answer").split(","))
+            assert (x, y) == pytest.approx(VENDING)
+            assert int(page.eval_on_selector("#map", "c => c.dataset.routePoints")) >= 2
+            assert page.inner_text("#answer-text") == "(10.0, 0.0)"
+            assert "vending machine" in page.inner_text("#evidence")
+            # the marker is really drawn there: the canvas pixel at the answer is the marker's red
+            rgba = page.evaluate(
+                """([x, y]) => { const c = document.getElementById('map');
+                   const [px, py] = window.metamemoryMap.toScreen(x, y);
+                   return Array.from(c.getContext('2d').getImageData(Math.round(px), Math.round(py), 1, 1).data); }""",
+                [x, y],
+            )
+            assert rgba[0] > 180 and rgba[1] < 60 and rgba[2] < 60, rgba
+            # and the route's start square is drawn in the route's blue
+            start = page.evaluate("window.metamemoryMap.state.answer.route.waypoints[0]")
+            rgba = page.evaluate(
+                """([x, y]) => { const c = document.getElementById('map');
+                   const [px, py] = window.metamemoryMap.toScreen(x, y);
+                   return Array.from(c.getContext('2d').getImageData(Math.round(px), Math.round(py), 1, 1).data); }""",
+                start,
+            )
+            assert rgba[2] > 180 and rgba[0] < 80, rgba
+            # clicking a memory shows its caption
+            px, py = page.evaluate("window.metamemoryMap.toScreen(40.0, 0.0)")
+            box = page.locator("#map").bounding_box()
+            page.mouse.click(box["x"] + px, box["y"] + py)
+            page.wait_for_function("!document.getElementById('memory').hidden")
+            assert page.inner_text("#memory-caption") == "a corridor with grey walls"
+            shot = os.environ.get("METAMEMORY_SCREENSHOT")
+            if shot:  # how the README's screenshot is made
+                page.screenshot(path=shot)
+            assert errors == []
+        finally:
+            browser.close()
