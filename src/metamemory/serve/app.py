@@ -2,11 +2,13 @@
 
 Routes (all JSON; the OpenAPI document is at ``/openapi.json``, the interactive docs at ``/docs``):
 
-- ``POST /v1/ask`` ``{"question", "at"?: [x, y]}`` -> exactly what ``metamemory ask --json`` prints;
+- ``POST /v1/ask`` ``{"question", "at"?: [x, y], "map"?: true}`` -> exactly what ``metamemory ask --json``
+  prints (with ``map``: plus ``"cognitive_map"``, the last map MI drew as a PNG data URL, or null);
 - ``GET /v1/route?from=x,y&to=x,y`` -> exactly what ``metamemory route --json`` prints;
 - ``GET /v1/memories?box=&time_min=&time_max=&q=&limit=&offset=`` -> ``{"total", "truncated", "items"}``;
 - ``GET /v1/memories/{id}`` and ``GET /v1/memories/{id}/image`` (the JPEG tile);
 - ``POST /v1/segments`` (a captions-file list, or ``{"segments": [...]}``) -> ids added / already stored;
+  or multipart frames + ``poses`` (server with ``--vlm``) -> 202, spooled, captioned in the background;
 - ``GET /v1/status``; ``GET /healthz`` (open even with a token: for load balancers).
 
 Every error is ``{"error": code, "detail": what to do, "field"?: the field at fault}`` with a 4xx
@@ -30,7 +32,7 @@ import json
 import logging
 from typing import Annotated, Any
 
-from fastapi import Body, FastAPI, Path, Query, Request
+from fastapi import FastAPI, Path, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
@@ -40,9 +42,10 @@ from starlette.types import ASGIApp
 from ..errors import MetamemoryError
 from ..redact import scrub
 from . import queries
-from .errors import ServiceError
+from .errors import InvalidRequestError, ServiceError
+from .frames import MAX_FRAMES_PER_UPLOAD, POSES_PART
 from .guards import MAX_BODY_BYTES, BearerAuth, BodyLimit, CatchAll
-from .ingest import MAX_SEGMENTS_PER_REQUEST, unwrap
+from .ingest import unwrap
 from .service import MAX_QUESTION_CHARS, MemoryService
 
 log = logging.getLogger("metamemory.serve")
@@ -87,6 +90,11 @@ class AskRequest(BaseModel):
         min_length=2,
         max_length=3,
         description="where the asker is, [x, y] in metres (route start; default: the question's or the last pose)",
+    )
+    map: bool = Field(
+        default=False,
+        description="also return the last cognitive map MI drew for the answer as 'cognitive_map', a PNG "
+        "data URL (null when MI drew none)",
     )
 
 
@@ -187,7 +195,9 @@ def create_app(
         """Answer a location question: a position, the evidence and a route, exactly as
         ``metamemory ask --json`` prints it. 502 (with the answer-shaped failure as ``result``)
         when a model backend failed; 503 when every worker is busy."""
-        future = service.submit_ask(request.question, tuple(request.at) if request.at is not None else None)
+        future = service.submit_ask(
+            request.question, tuple(request.at) if request.at is not None else None, want_map=request.map
+        )
         return await asyncio.wrap_future(future)
 
     @app.get(f"{API_PREFIX}/route", tags=["ask"])
@@ -234,29 +244,105 @@ def create_app(
         """The memory's tile image (JPEG); 404 ``no_image`` for caption-only memories."""
         return FileResponse(service.image_path(memory_id), media_type="image/jpeg")
 
-    @app.post(f"{API_PREFIX}/segments", tags=["memories"])
-    def segments(
-        body: Annotated[
-            Any,  # checked by ingest.unwrap and parse_segments, whose errors name the entry and field
-            Body(
-                description=f"captioned, positioned segments as in a captions file (at most {MAX_SEGMENTS_PER_REQUEST}): "
-                "[{caption, time, position: [x, y(, z)], start_time?, end_time?, yaw?, recording?}] "
-                'or {"segments": [...]}',
-                examples=[
-                    [
-                        {
-                            "caption": "a red fire extinguisher on the wall",
-                            "time": 1700000012.5,
-                            "position": [3.2, -1.0],
+    @app.post(
+        f"{API_PREFIX}/segments",
+        tags=["memories"],
+        responses={202: {"description": "frames and poses spooled durably; captioned in the background"}},
+        openapi_extra={
+            "requestBody": {
+                "required": True,
+                "content": {
+                    "application/json": {
+                        "schema": {},
+                        "example": [
+                            {
+                                "caption": "a red fire extinguisher on the wall",
+                                "time": 1700000012.5,
+                                "position": [3.2, -1.0],
+                            }
+                        ],
+                    },
+                    "multipart/form-data": {
+                        "schema": {
+                            "type": "object",
+                            "required": ["poses"],
+                            "properties": {
+                                "poses": {
+                                    "type": "string",
+                                    "description": 'a JSON list of {"time", "position": [x, y(, z)], "yaw"?} '
+                                    "or odometry.txt text (timestamp x y z [yaw | qx qy qz qw] per line)",
+                                },
+                                "frame": {
+                                    "type": "array",
+                                    "items": {"type": "string", "format": "binary"},
+                                    "description": "PNG/JPEG frames, each file named <unix-timestamp>.png|jpg",
+                                },
+                            },
                         }
-                    ]
-                ],
-            ),
-        ],
-    ) -> dict[str, Any]:
-        """Append segments: stored (and flushed) before the reply; a segment posted again is not
-        stored twice (its id derives from its content)."""
-        return service.add_segments(unwrap(body))
+                    },
+                },
+            }
+        },
+    )
+    async def segments(request: Request) -> Any:
+        """Append segments. As JSON: captioned, positioned segments as in a captions file (at most
+        5000 per request), ``[{caption, time, position: [x, y(, z)], start_time?, end_time?, yaw?,
+        recording?}]`` or ``{"segments": [...]}``, stored (and flushed) before the reply; a segment
+        posted again is not stored twice (its id derives from its content).
+
+        As ``multipart/form-data`` (a server started with ``--vlm``): a ``poses`` part and image parts
+        named by their timestamps, written durably to the memory's inbox before the 202 reply and
+        captioned, embedded and stored in the background (progress in ``GET /v1/status``, ``frames``)."""
+        kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
+        if kind == "multipart/form-data":
+            return await _post_frames(request)
+        raw = await request.body()
+        if not raw.strip():
+            raise InvalidRequestError(
+                "the body is empty: post a JSON list of {caption, time, position} segments, or frames "
+                "and poses as multipart/form-data",
+                field="body",
+            )
+        try:
+            body = json.loads(raw)
+        except ValueError as exc:
+            return JSON(error_body("invalid_json", f"the body is not valid JSON: {exc}", "body"), 400)
+        return await asyncio.to_thread(service.add_segments, unwrap(body))
+
+    async def _post_frames(request: Request) -> JSONResponse:
+        from starlette.datastructures import UploadFile
+
+        try:
+            form = await request.form(max_files=MAX_FRAMES_PER_UPLOAD + 1, max_fields=100)
+        except Exception as exc:  # a malformed multipart body (python-multipart / starlette errors)
+            raise InvalidRequestError(f"the multipart body cannot be read: {exc}", field="body") from None
+        try:
+            poses: str | None = None
+            images: list[tuple[str, str | None, bytes]] = []
+            for name, value in form.multi_items():
+                if name == POSES_PART:
+                    if poses is not None:
+                        raise InvalidRequestError("send one 'poses' part", field="poses")
+                    data = await value.read() if isinstance(value, UploadFile) else value.encode("utf-8")
+                    try:
+                        poses = data.decode("utf-8")
+                    except UnicodeDecodeError:
+                        raise InvalidRequestError("field 'poses' is not UTF-8 text", field="poses") from None
+                elif isinstance(value, UploadFile):
+                    images.append((name, value.filename, await value.read()))
+                else:
+                    raise InvalidRequestError(
+                        f"unknown text part {name!r}; an upload has a 'poses' part and image files",
+                        field=name[:40],
+                    )
+            if poses is None:
+                raise InvalidRequestError(
+                    "no 'poses' part: send the frames' poses (JSON list or odometry.txt text)", field="poses"
+                )
+            reply = await asyncio.to_thread(service.add_frames, poses, images)
+        finally:
+            await form.close()
+        return JSON(reply, 202)
 
     @app.get(f"{API_PREFIX}/status", tags=["service"])
     def status() -> dict[str, Any]:

@@ -75,6 +75,13 @@ class IngestFailedError(ServiceError):
     code = "ingest_failed"
 
 
+class NoVLMError(ServiceError):
+    """Frames were posted to a server without a VLM to caption them."""
+
+    status = 409
+    code = "no_vlm"
+
+
 class ClosedError(ServiceError):
     """The service was closed (the server is shutting down)."""
 
@@ -90,6 +97,7 @@ __all__ = [
     "InvalidRequestError",
     "NoImageError",
     "NoRouteError",
+    "NoVLMError",
     "ServiceError",
     "UnknownMemoryError",
 ]

@@ -24,6 +24,7 @@ loaded; nothing here returns settings, base URLs or keys, and error texts are sc
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import threading
@@ -43,6 +44,7 @@ from .errors import (
     InvalidRequestError,
     NoImageError,
     NoRouteError,
+    NoVLMError,
     UnknownMemoryError,
 )
 from .ingest import parse_segments
@@ -66,6 +68,8 @@ VECTOR_LOAD_TIMEOUT = 120.0
 WARM_UP_QUESTION = "I am at [1, 2]. Where is the nearest red chair on the way from the gym to the library?"
 #: the format of posted segments' entry in memory.json (not a file format: nothing to rebuild from)
 POSTED_FORMAT = "api"
+#: seconds before a batch whose captioning failed is tried again (doubling, at most 10 minutes)
+RETRY_SECONDS = 30.0
 
 
 def check_question(question: Any) -> str:
@@ -77,6 +81,15 @@ def check_question(question: Any) -> str:
             field="question",
         )
     return question
+
+
+def png_data_url(cognitive_map: Any) -> str | None:
+    """A :class:`~metamemory.tools.cogmap.CognitiveMap` as ``data:image/png;base64,...`` (None for None)."""
+    if cognitive_map is None:
+        return None
+    import base64
+
+    return "data:image/png;base64," + base64.b64encode(cognitive_map.png_bytes()).decode("ascii")
 
 
 class MemoryService:
@@ -96,6 +109,7 @@ class MemoryService:
         llm: LLM | None = None,
         workers: int = 4,
         owns_memory: bool = False,
+        caption_worker: bool = True,
     ) -> None:
         if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
             raise MetamemoryError(
@@ -121,7 +135,31 @@ class MemoryService:
             "last_write": None,
             "last_error": None,
         }
+        # frames posted as multipart: spooled, then captioned by one background thread
+        self._frames: dict[str, Any] = {
+            "batches_pending": 0,
+            "frames_pending": 0,
+            "batches_done": 0,
+            "segments_added": 0,
+            "segments_already_stored": 0,
+            "segments_failed": 0,
+            "first_error": None,
+            "processing": None,
+        }
+        self._wake = threading.Condition(self._state_lock)
+        self._retry_at: dict[str, float] = {}
+        self._worker: threading.Thread | None = None
         self._guard_topomap(memory)
+        if vlm is not None:
+            from . import frames
+
+            frames.remove_unacknowledged(memory.root)
+            self._count_pending()
+            if caption_worker:
+                self._worker = threading.Thread(
+                    target=self._caption_loop, name="metamemory-caption", daemon=True
+                )
+                self._worker.start()
 
     @property
     def opened(self) -> Memory:
@@ -196,16 +234,19 @@ class MemoryService:
 
     # ---- asking ---------------------------------------------------------------------------
 
-    def ask(self, question: str, at: tuple[float, float] | None = None) -> dict:
+    def ask(self, question: str, at: tuple[float, float] | None = None, *, want_map: bool = False) -> dict:
         """Answer ``question`` (from ``at``, else as the question or the last pose says): exactly
         the JSON ``metamemory ask --json`` prints. Raises BusyError when the queue is full and
         AskFailedError (with the answer-shaped failure as ``.result``) when the ask failed."""
-        return self.submit_ask(question, at).result()
+        return self.submit_ask(question, at, want_map=want_map).result()
 
-    def submit_ask(self, question: str, at: tuple[float, float] | None = None) -> Future[dict]:
+    def submit_ask(
+        self, question: str, at: tuple[float, float] | None = None, *, want_map: bool = False
+    ) -> Future[dict]:
         """:meth:`ask` without waiting: the future of its result (an async caller awaits it with
         ``asyncio.wrap_future`` and keeps its event loop free). Invalid input and a full queue
-        raise here, at once."""
+        raise here, at once. ``want_map`` adds ``"cognitive_map"``: the last map MI drew for the
+        answer as a PNG data URL (what ``ask --map`` writes), or None when MI drew none."""
         question = check_question(question)
         at = queries.check_point(at, "at")
         if self._closed:
@@ -216,14 +257,15 @@ class MemoryService:
                 "retry in a moment (or start the server with more --workers)"
             )
         try:
-            future = self._pool.submit(self._answer, question, at)
+            # (question, at) alone without a map: the signature tests and wrappers patch
+            future = self._pool.submit(self._answer, question, at, *((True,) if want_map else ()))
         except RuntimeError as exc:  # the pool was shut down meanwhile
             self._slots.release()
             raise ClosedError("the memory service is closed; the server is shutting down") from exc
         future.add_done_callback(lambda _: self._slots.release())
         return future
 
-    def _answer(self, question: str, at: tuple[float, float] | None) -> dict:
+    def _answer(self, question: str, at: tuple[float, float] | None, want_map: bool = False) -> dict:
         from ..agent.ask import answer_question
         from ..cli.ask import DEFAULT_MAX_MODEL_CALLS, failure_json
 
@@ -247,7 +289,10 @@ class MemoryService:
             with self._state_lock:
                 self._running -= 1
         # as `ask --json` writes it (numpy numbers become floats), read back as plain JSON values
-        return json.loads(json.dumps(answer.to_json(), default=float))
+        result = json.loads(json.dumps(answer.to_json(), default=float))
+        if want_map:
+            result["cognitive_map"] = png_data_url(answer.cognitive_map)
+        return result
 
     def route(self, start: tuple[float, float], end: tuple[float, float]) -> dict:
         """The walkable route from ``start`` to ``end``: exactly the JSON ``metamemory route --json`` prints."""
@@ -324,6 +369,7 @@ class MemoryService:
         with self._state_lock:
             running = self._running
             ingestion = dict(self._ingestion)
+            frames = {**self._frames, "captioning": self._worker is not None and self._worker.is_alive()}
         return {
             "memory": self._memory.root.name,
             "count": len(ids),
@@ -350,6 +396,7 @@ class MemoryService:
                 "queue_limit": self.workers * QUEUE_PER_WORKER,
             },
             "ingestion": ingestion,
+            "frames": frames,
             "uptime_s": round(time.time() - self._started, 1),
         }
 
@@ -429,14 +476,146 @@ class MemoryService:
                 self._memory.finish_recording(rid, index, True, format=POSTED_FORMAT)
         return [s.id for s in new], [s.id for s in segments if s.id in stored]
 
+    # ---- frames: spooled, captioned in the background -------------------------------------
+
+    def add_frames(self, poses: str, images: list[tuple[str, str | None, bytes]]) -> dict:
+        """Spool an upload of frames and poses (see :mod:`.frames`) durably and return at once;
+        the caption worker segments, tiles, captions, embeds and stores it later. ``images`` are
+        ``(part name, file name, bytes)``. Returns ``{"batch", "frames", "queued", "pending"}``."""
+        from . import frames
+
+        if self._closed:
+            raise ClosedError("the memory service is closed; the server is shutting down")
+        if self.vlm is None:
+            raise NoVLMError(
+                "this server has no VLM to caption frames: start it with --vlm (e.g. metamemory serve "
+                "--vlm openai:gpt-4o), or post captioned segments as JSON",
+                field="frames",
+            )
+        if not images:
+            raise InvalidRequestError(
+                "no frames given: add image parts named by their unix timestamp (e.g. 1700000000.25.png)",
+                field="frames",
+            )
+        if len(images) > frames.MAX_FRAMES_PER_UPLOAD:
+            raise InvalidRequestError(
+                f"{len(images)} frames in one upload; send at most {frames.MAX_FRAMES_PER_UPLOAD}",
+                field="frames",
+            )
+        odometry = frames.poses_text(poses)
+        checked = [frames.check_frame(name, filename, data, i) for i, (name, filename, data) in enumerate(images)]
+        upload = frames.Upload(odometry, checked)
+        batch, new = frames.spool(self._memory.root, upload)  # durable before the reply
+        with self._wake:
+            self._count_pending()
+            self._wake.notify_all()
+            pending = self._frames["batches_pending"]
+        return {"batch": batch, "frames": len(checked), "queued": new, "pending": pending}
+
+    def _count_pending(self) -> None:
+        from . import frames
+
+        found = frames.pending(self._memory.root)
+        self._frames["batches_pending"] = len(found)
+        self._frames["frames_pending"] = sum(n for _, n in found)
+
+    def wait_for_frames(self, timeout: float) -> bool:
+        """Wait until no spooled batch is left to caption (tests, shutdown scripts); False on timeout."""
+        deadline = time.monotonic() + timeout
+        with self._wake:
+            while self._frames["batches_pending"] or self._frames["processing"]:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._wake.wait(min(left, 0.5))
+        return True
+
+    def _next_batch(self) -> str | None:
+        from . import frames
+
+        now = time.monotonic()
+        for batch, _ in frames.pending(self._memory.root):
+            if self._retry_at.get(batch, 0.0) <= now:
+                return batch
+        return None
+
+    def _caption_loop(self) -> None:
+        while True:
+            with self._wake:
+                if self._closed:
+                    return
+                try:
+                    batch = self._next_batch()
+                except OSError as exc:
+                    log.warning("cannot read the frame inbox: %s", exc)
+                    batch = None
+                if batch is None:
+                    self._wake.wait(timeout=5.0)
+                    continue
+                self._frames["processing"] = batch
+            try:
+                self._caption_batch(batch)
+            except Exception as exc:  # a bug or a broken store: keep the batch, say so, retry later
+                log.error("captioning %s failed: %s", batch, scrub(str(exc)))
+                self._note_failure(batch, f"{batch}: {exc}", 0)
+            finally:
+                with self._wake:
+                    self._frames["processing"] = None
+                    with contextlib.suppress(OSError):
+                        self._count_pending()
+                    self._wake.notify_all()
+
+    def _note_failure(self, batch: str, error: str, count: int) -> None:
+        with self._state_lock:
+            self._frames["segments_failed"] += count
+            if not self._frames["first_error"]:
+                self._frames["first_error"] = scrub(" ".join(error.split()))[:300]
+            tries = self._retry_at.get(f"{batch}#tries", 0) + 1
+            self._retry_at[f"{batch}#tries"] = tries
+            self._retry_at[batch] = time.monotonic() + min(600.0, RETRY_SECONDS * 2 ** (tries - 1))
+
+    def _caption_batch(self, batch: str) -> None:
+        """Build one spooled batch into the memory with the build pipeline (its segmenting, tiling,
+        captioning, embedding, storing and failure counting), then delete it from the spool."""
+        from ..building.pipeline import build_memory
+        from ..recordings.folder import FolderRecording
+        from . import frames
+
+        folder = self._memory.root / frames.INBOX_DIR / batch
+        with self._write_lock:
+            if self._closed:
+                return
+            recording = FolderRecording(folder)
+            stats = build_memory(
+                recording, self._memory, self.vlm, self._memory.embedder, progress=False, concurrency=2
+            )
+        if not stats.complete:
+            log.warning("frames %s: %s", batch, scrub(stats.failure_message(batch)))
+            self._note_failure(batch, stats.first_error or "incomplete", stats.failed)
+            with self._state_lock:
+                self._frames["segments_added"] += stats.added
+            return
+        frames.remove_batch(self._memory.root, batch)
+        with self._state_lock:
+            self._frames["batches_done"] += 1
+            self._frames["segments_added"] += stats.added
+            self._frames["segments_already_stored"] += stats.already_stored
+        log.info("frames %s: %d segments stored (%d already)", batch, stats.added, stats.already_stored)
+
     # ---- lifetime -------------------------------------------------------------------------
 
     def close(self) -> None:
-        """Finish the asks in flight, refuse new ones, and close the memory if this service opened it."""
+        """Finish the asks in flight, refuse new ones, let the caption worker finish the batch it
+        is on (the rest stays spooled for the next start), and close the memory if this service
+        opened it."""
         if self._closed:
             return
-        self._closed = True
+        with self._wake:
+            self._closed = True
+            self._wake.notify_all()
         self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._worker is not None:
+            self._worker.join()
         with self._write_lock:  # a write in progress completes first
             if self._owns_memory:
                 self._memory.close()

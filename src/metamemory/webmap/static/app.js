@@ -170,6 +170,14 @@ function showAnswer(a) {
     li.title = e.id;
     return li;
   }));
+  const map = document.getElementById("cognitive-map");
+  if (typeof a.cognitive_map === "string" && a.cognitive_map.startsWith("data:image/png;base64,")) {
+    map.src = a.cognitive_map;
+    map.hidden = false;
+  } else {
+    map.removeAttribute("src");
+    map.hidden = true;
+  }
   canvas.dataset.answer = a.answer ? a.answer.x + "," + a.answer.y : "";
   canvas.dataset.routePoints = String((r && r.waypoints ? r.waypoints.length : 0));
   draw();
@@ -183,7 +191,7 @@ document.getElementById("ask-form").addEventListener("submit", async (event) => 
   button.disabled = true;
   try {
     showAnswer(await api("/v1/ask", {
-      method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify({ question: question }),
+      method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify({ question: question, map: true }),
     }));
   } catch (e) {
     showAnswer({ answer: null, reason: e.message, evidence: [], route: null });
