@@ -273,7 +273,9 @@ class MilvusStore:
         """All ids, their (n, 3) positions and (n,) times, sorted by time (then id)."""
         self._conn.check_open()
         if self._cache_on:
-            ids, xyz, times = self._positions().arrays()
+            with self._lock:  # add() writes the cache under it: arrays() built mid-write mixed rows
+                ids, xyz, times = self._positions().arrays()
+                return list(ids), xyz.copy(), times.copy()
         else:
             scan = RecordCache()
             scan.put(self._conn.iterate("", CACHE_FIELDS))
