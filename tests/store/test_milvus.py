@@ -536,3 +536,33 @@ def test_text_index_false_creates_the_schema_from_before_hybrid_retrieval(uri):
     finally:
         old.close()
         plain.close()
+
+
+
+def test_get_is_served_from_the_loaded_record_cache(shared_db, monkeypatch):
+    # once the cache of whole records is loaded, get() needs no Milvus round trip (SRR's within()
+    # gets hundreds of records per call) and still sees the writes made after the load
+    name = fresh_name("t")
+    plain = MilvusStore(str(shared_db), DIM, collection=name, vector_cache=False)
+    cached = MilvusStore(str(shared_db), DIM, collection=name)
+    try:
+        recs, _ = _haystack(50, seed=3)
+        plain.add(recs)
+        assert cached.load_vectors(timeout=60) is True
+        cached.add([record(900, x=7.0, caption="added after the load")])
+        cached.delete(["rec-000004"])
+        ids = ["rec-000900", "rec-000002", "nope", "rec-000004", "rec-000002"]
+        expected = plain.get(ids)
+        assert [r.id for r in expected] == ["rec-000900", "rec-000002", "rec-000002"]
+
+        def no_milvus(*a, **k):
+            raise AssertionError("get() went to Milvus although the cache is loaded")
+
+        monkeypatch.setattr(cached._conn, "search", no_milvus)
+        got = cached.get(ids)
+        assert [r.id for r in got] == [r.id for r in expected]
+        for a, b in zip(got, expected, strict=True):
+            assert_same(a, b)
+    finally:
+        cached.close()
+        plain.close()

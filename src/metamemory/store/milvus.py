@@ -147,11 +147,16 @@ class MilvusStore:
     def get(self, ids: Sequence[str]) -> list[MemoryRecord]:
         """Records with these ids, in the order asked, skipping unknown ids.
 
-        They are read by a search restricted to the ids (its scores unused), which Milvus Lite
-        answers about twice as fast as a query (10 scattered ids of 100k: 4.5 vs 8.5 ms, here).
+        Served from the in-process cache of whole records once it is loaded (the writes made
+        since are in it too); else read by a search restricted to the ids (its scores unused), which
+        Milvus Lite answers about twice as fast as a query (10 scattered ids of 100k: 4.5 vs 8.5 ms).
         """
         self._conn.check_open()
         ids = [check_id(i) for i in ids]
+        preload = self._loaded_records()
+        if preload is not None:  # SRR's within() gets hundreds at a time: no gRPC round trip
+            with self._lock:
+                return preload.cache.records(ids)
         found: dict[str, MemoryRecord] = {}
         for chunk in chunks(unique(ids), GET_BATCH):
             hits = self._conn.search(
@@ -337,6 +342,13 @@ class MilvusStore:
                 positions.put(self._conn.iterate("", CACHE_FIELDS))
                 self._shared.positions[self.collection] = positions
             return positions
+
+    def _loaded_records(self) -> Preload | None:
+        """The cache of whole records when it is loaded already (never starts loading it)."""
+        if not self._vectors_on:
+            return None
+        preload = self._shared.vectors.get(self.collection)
+        return preload if preload is not None and preload.ready else None
 
     def _vectors(self) -> Preload | None:
         """The cache of whole records of this collection, its loading started on first use; None
