@@ -71,9 +71,9 @@ def test_quick_run_prints_every_row(quick_run):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=False,
-    reason="MilvusStore.positions() builds RecordCache.arrays() outside the store lock: a write "
-    "racing it now and then makes an ask fail (500, 'cannot reshape array') or leaves the live "
-    "count one short until the next write",
+    reason="a race made this fail 1 run in 5-10: MilvusStore.positions() built its arrays outside "
+    "the store lock (an ask failed with 'cannot reshape array', or the live count was one short). "
+    "Fixed; not strict until longer runs than this session's show no other race",
 )
 def test_quick_run_while_ingesting_has_no_errors_and_an_exact_count(quick_run):
     out, _ = quick_run
