@@ -83,3 +83,22 @@ def hand_layout() -> list[tuple[float, float, str]]:
     points += [(100.0, float(y)) for y in range(2, 51, 2)]
     points += [(50.0, float(-y)) for y in range(2, 41, 2)]
     return [(x, y, SPECIAL.get((x, y), CORRIDOR)) for x, y in points]
+
+
+VENDING = "a red vending machine next to a door"
+
+
+def write_corridor_captions(path: Path, n: int = 30, specials: dict[int, str] | None = None) -> Path:
+    """A captions file: ``n`` memories 2 m apart along +x, 3 s apart, each "a corridor with grey
+    walls" but for ``specials`` (index -> caption; default: the red vending machine at index 5,
+    i.e. at (10, 0))."""
+    import json
+
+    entries = [
+        {"caption": "a corridor with grey walls", "time": 100.0 + 3 * i, "position": [2.0 * i, 0.0, 0.0]}
+        for i in range(n)
+    ]
+    for i, caption in (specials if specials is not None else {5: VENDING}).items():
+        entries[i]["caption"] = caption
+    path.write_text(json.dumps(entries))
+    return path

@@ -7,19 +7,12 @@ import json
 import pytest
 
 from metamemory.cli import main
+from recording_fixtures import VENDING, write_corridor_captions
 
 
 @pytest.fixture
 def captions_file(tmp_path):
-    entries = [
-        {"caption": "a corridor with grey walls", "time": 100.0 + 3 * i, "position": [2.0 * i, 0.0, 0.0]}
-        for i in range(30)
-    ]
-    entries[5]["caption"] = "a red vending machine next to a door"
-    entries[25]["caption"] = "a blue sofa in a lounge"
-    path = tmp_path / "captions.json"
-    path.write_text(json.dumps(entries))
-    return path
+    return write_corridor_captions(tmp_path / "captions.json", specials={5: VENDING, 25: "a blue sofa in a lounge"})
 
 
 def _build(captions_file, mem, capsys):

@@ -28,6 +28,7 @@ from metamemory.cli import main
 from metamemory.errors import BackendError, EndpointUnreachableError, MalformedReplyError
 from metamemory.tools.base import Tool
 from metamemory.tools.schema import check_arguments
+from recording_fixtures import VENDING, write_corridor_captions
 
 # ---------------------------------------------------------------------------------------------
 # a raw loopback server: full control over when each byte is sent
@@ -458,14 +459,8 @@ def test_an_unknown_tool_and_unseen_evidence_are_reported_briefly():
 
 @pytest.fixture
 def tiny_memory(tmp_path, capsys):
-    entries = [
-        {"caption": "a corridor with grey walls", "time": 100.0 + 3 * i, "position": [2.0 * i, 0.0, 0.0]}
-        for i in range(12)
-    ]
-    entries[5]["caption"] = "a red vending machine next to a door"
-    entries[8]["caption"] = "a sofa \x1b]0;pwned\x07in a \x1b[2J\x1b[31mlounge\x9b1m with \x07 a bell\r"
-    path = tmp_path / "captions.json"
-    path.write_text(json.dumps(entries))
+    planted = "a sofa \x1b]0;pwned\x07in a \x1b[2J\x1b[31mlounge\x9b1m with \x07 a bell\r"
+    path = write_corridor_captions(tmp_path / "captions.json", n=12, specials={5: VENDING, 8: planted})
     mem = tmp_path / "mem"
     assert main(["-q", "build", str(path), "--memory", str(mem), "--embedder", "fake:hash-64"]) == 0
     capsys.readouterr()

@@ -4,7 +4,6 @@ print or write is searched for it."""
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 
@@ -14,6 +13,7 @@ from metamemory import redact
 from metamemory.cli import main
 from metamemory.eval.base import Case
 from metamemory.eval.datasets.base import Dataset
+from recording_fixtures import write_corridor_captions
 
 KEY = "sk-PLANTED-secret-0123456789abcdef"
 
@@ -34,14 +34,7 @@ def _files_containing(root: Path, needle: str) -> list[Path]:
 
 
 def _captions(tmp_path: Path) -> Path:
-    entries = [
-        {"caption": "a corridor with grey walls", "time": 100.0 + 3 * i, "position": [2.0 * i, 0.0, 0.0]}
-        for i in range(20)
-    ]
-    entries[5]["caption"] = "a red vending machine next to a door"
-    path = tmp_path / "captions.json"
-    path.write_text(json.dumps(entries))
-    return path
+    return write_corridor_captions(tmp_path / "captions.json", n=20)
 
 
 def test_build_ask_and_eval_never_write_or_print_the_key(tmp_path, capsys, caplog, monkeypatch):

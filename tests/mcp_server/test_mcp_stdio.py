@@ -13,20 +13,16 @@ import pytest
 from mcp import Client, StdioServerParameters
 
 from metamemory.cli import main
+from recording_fixtures import VENDING, write_corridor_captions
 
 pytestmark = [pytest.mark.anyio, pytest.mark.slow]
 
 
 @pytest.fixture
 def memory_dir(tmp_path):
-    entries = [
-        {"caption": "a corridor with grey walls", "time": 100.0 + 3 * i, "position": [2.0 * i, 0.0, 0.0]}
-        for i in range(30)
-    ]
-    entries[5]["caption"] = "a red vending machine next to a door"
-    entries[25]["caption"] = "a blue sofa in a lounge"
-    captions = tmp_path / "captions.json"
-    captions.write_text(json.dumps(entries))
+    captions = write_corridor_captions(
+        tmp_path / "captions.json", specials={5: VENDING, 25: "a blue sofa in a lounge"}
+    )
     mem = tmp_path / "mem"
     assert main(["-q", "build", str(captions), "--memory", str(mem), "--embedder", "fake:hash-64"]) == 0
     return mem

@@ -9,7 +9,6 @@ Without /usr/bin/chromium the test is skipped, unless METAMEMORY_REQUIRE_BROWSER
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import socket
@@ -20,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from metamemory.cli import main
+from recording_fixtures import write_corridor_captions
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -44,13 +44,7 @@ def _need_browser() -> None:
 
 @pytest.fixture
 def memory_dir(tmp_path: Path) -> Path:
-    entries = [
-        {"caption": "a corridor with grey walls", "time": 100.0 + 3 * i, "position": [2.0 * i, 0.0, 0.0]}
-        for i in range(30)
-    ]
-    entries[5]["caption"] = "a red vending machine next to a door"
-    captions = tmp_path / "captions.json"
-    captions.write_text(json.dumps(entries))
+    captions = write_corridor_captions(tmp_path / "captions.json")
     mem = tmp_path / "mem"
     assert main(["-q", "build", str(captions), "--memory", str(mem), "--embedder", "fake:hash-64"]) == 0
     return mem
