@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from . import jsonio
 from .errors import MemoryMismatchError, MetamemoryError
 
 FORMAT_VERSION = 1
@@ -70,11 +71,10 @@ def read_meta(path: Path) -> dict[str, Any]:
             f"{path} is not UTF-8 text (byte {exc.start}); the memory directory is damaged: {_fix(path)}"
         ) from exc
     try:
-        meta = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
-        reason = exc.msg if isinstance(exc, json.JSONDecodeError) else "nested too deeply"
+        meta = jsonio.loads(text)
+    except json.JSONDecodeError as exc:
         raise DamagedMemoryError(
-            f"{path} is unreadable ({reason}); the memory directory is damaged: {_fix(path)}"
+            f"{path} is unreadable ({exc.msg}); the memory directory is damaged: {_fix(path)}"
         ) from exc
     if not isinstance(meta, dict):
         raise DamagedMemoryError(f"{path}: expected a JSON object, got {_kind(meta)}; {_fix(path)}")

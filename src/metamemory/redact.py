@@ -75,19 +75,14 @@ def register_secret(value: str | None) -> None:
         _secrets.add(value.strip())
 
 
-def registered() -> frozenset[str]:
-    return frozenset(_secrets)
-
-
 def forget_secrets() -> None:
     """Forget every registered secret (for tests)."""
     _secrets.clear()
 
 
-def scrub(text: str, secrets: Iterable[str] | None = None) -> str:
-    """``text`` with every registered secret (and any of ``secrets``) replaced by :data:`MASK`."""
-    values = set(_secrets) if secrets is None else set(_secrets) | {s for s in secrets if s}
-    for value in sorted(values, key=len, reverse=True):  # longest first: one key may contain another
+def scrub(text: str) -> str:
+    """``text`` with every registered secret replaced by :data:`MASK`."""
+    for value in sorted(_secrets, key=len, reverse=True):  # longest first: one key may contain another
         if value in text:
             text = text.replace(value, MASK)
     return text

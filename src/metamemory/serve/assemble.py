@@ -15,8 +15,11 @@ from typing import Any
 
 from fastapi import FastAPI
 
-from .app import MCP_PATH, create_app, mount
+from .app import MCP_PATH, WEB_PATH, create_app, mount
 from .service import MemoryService
+
+#: where the page's scripts and styles are served (index.html names them as web/...)
+WEB_ASSETS = "/web"
 
 
 def service_app(
@@ -36,12 +39,22 @@ def service_app(
     if mcp:
         _add_mcp(app, service, host)
     if web:
-        from ..webmap import mount_webmap
-
-        mount_webmap(app)
-        app.state.public_paths.add("/")  # the page loads before it can send a token
-        app.state.public_prefixes.add("/web")
+        _add_web(app)
     return app
+
+
+def _add_web(app: FastAPI) -> None:
+    from starlette.responses import FileResponse
+    from starlette.staticfiles import StaticFiles
+
+    from ..webmap import INDEX, STATIC_DIR
+
+    async def page(request: Any) -> FileResponse:
+        return FileResponse(INDEX, media_type="text/html")
+
+    app.add_route(WEB_PATH, page, methods=["GET"], include_in_schema=False)
+    app.state.public_paths.add(WEB_PATH)  # the page loads before it can send a token
+    mount(app, WEB_ASSETS, StaticFiles(directory=STATIC_DIR), public=True)
 
 
 def _add_mcp(app: FastAPI, service: MemoryService, host: str) -> None:

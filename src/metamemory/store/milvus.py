@@ -279,8 +279,7 @@ class MilvusStore:
         self._conn.check_open()
         if self._cache_on:
             with self._lock:  # add() writes the cache under it: arrays() built mid-write mixed rows
-                ids, xyz, times = self._positions().arrays()
-                return list(ids), xyz.copy(), times.copy()
+                ids, xyz, times = self._positions().arrays()  # a snapshot: later writes replace it
         else:
             scan = RecordCache()
             scan.put(self._conn.iterate("", CACHE_FIELDS))
