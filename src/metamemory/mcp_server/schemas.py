@@ -13,6 +13,9 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ..serve import queries as query_limits
+from ..serve import service as service_limits
+
 #: the largest |coordinate| accepted, in metres: far beyond any recording, and it keeps NaN,
 #: infinities and typos like 1e300 out of the service
 COORDINATE_LIMIT = 1_000_000.0
@@ -20,8 +23,9 @@ COORDINATE_LIMIT = 1_000_000.0
 MAX_LIMIT = 100
 DEFAULT_LIMIT = 20
 MAX_OFFSET = 1_000_000
-MAX_QUESTION_CHARS = 2000
-MAX_TEXT_CHARS = 500
+# the service's own limits, one home each (both modules import only the standard library)
+MAX_QUESTION_CHARS = service_limits.MAX_QUESTION_CHARS
+MAX_TEXT_CHARS = query_limits.MAX_TEXT_CHARS
 
 
 #: a finite position coordinate in metres, on the memory's map frame
