@@ -13,14 +13,18 @@ answers are unambiguous there. It prints facts; it writes no questions.
     python benchmarks/robustness/author_tools.py WORLD_DIR serve bench sofa
     python benchmarks/robustness/author_tools.py WORLD_DIR scan-near bench      # rooms with a clear nearest
     python benchmarks/robustness/author_tools.py WORLD_DIR scan-route bench     # room pairs with a clear one
+    python benchmarks/robustness/author_tools.py WORLD_DIR absent piano "purple sofa"  # nothing is one?
     python benchmarks/robustness/author_tools.py WORLDS_DIR check [SUITE]       # every truth of the suite
+    python benchmarks/robustness/author_tools.py WORLDS_DIR check benchmarks/robustness/test.json
 
 A place is a room name, an object id, ``sign:TEXT`` or a point ``X,Y``. An item is a kind,
 optionally preceded by a colour ("red sofa"). Rankings say CLEAR when the winner wins by the
 margins :mod:`metamemory.eval.truth_checks` checks (the question generator's own), so a question
 written from it has a single right answer. ``seen`` counts the tour frames that show an object:
-one never seen cannot be found from the memory. ``check`` takes the folder holding one folder per
-world (``medium-4/world.json`` ...) and reports every truth that fails, not just the first.
+one never seen cannot be found from the memory. ``absent`` says, per item, whether the world holds
+nothing that is (or reads as) it, as an ``absent`` truth's check does. ``check`` takes the folder
+holding one folder per world (``medium-4/world.json`` ...) and reports every truth that fails, not
+just the first; SUITE is ``suite.json`` (the dev half) unless given (``test.json``: the test half).
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from typing import Any
 from metamemory.errors import MetamemoryError
 from metamemory.eval.handwritten import load_suite, ref_points, suite_cases
 from metamemory.eval.truth_checks import (
+    absent_violations,
     by_detour,
     by_distance,
     matching,
@@ -129,6 +134,7 @@ def main() -> int:
             "serve",
             "scan-near",
             "scan-route",
+            "absent",
             "check",
         ],
     )
@@ -182,6 +188,10 @@ def main() -> int:
         print("  rooms holding all of them:", sorted(rooms_holding(w.data, args)) or "none")
     elif cmd == "serve":
         print(json.dumps([o["id"] for item in args for o in w.of(item)]))
+    elif cmd == "absent":
+        for item in args:
+            found = absent_violations(w.data, item)
+            print(f"  {item!r}: " + ("ABSENT" if not found else "PRESENT: " + "; ".join(found[:6])))
     elif cmd == "scan-near":
         for name in w.rooms:
             scored = by_distance(w.points[name], w.of(args[0]))

@@ -1,5 +1,6 @@
-"""The hand-written robustness suite is well-formed and its truths are right; the truth resolver and
-the basis checks behave on a small hand-made world."""
+"""The hand-written robustness suite -- both halves: dev (``suite.json``) and test (``test.json``) -- is
+well-formed and its truths are right; the truth resolver and the basis checks behave on a small
+hand-made world."""
 
 from __future__ import annotations
 
@@ -23,7 +24,11 @@ from metamemory.eval.handwritten import (
 from metamemory.eval.truth_checks import BasisError
 from metamemory.sim import generate_world
 
-SUITE = Path(__file__).resolve().parents[2] / "benchmarks" / "robustness" / "suite.json"
+HERE = Path(__file__).resolve().parents[2] / "benchmarks" / "robustness"
+SUITE = HERE / "suite.json"
+TEST = HERE / "test.json"
+#: per half: the file, its least number of answerable questions, of each answerable kind, of absent ones
+SPLITS = {"dev": (SUITE, 220, 20, 24), "test": (TEST, 110, 10, 25)}
 KINDS = (
     "need",
     "context",
@@ -39,9 +44,14 @@ KINDS = (
 )
 
 
+@pytest.fixture(scope="module", params=sorted(SPLITS))
+def split(request):
+    return request.param
+
+
 @pytest.fixture(scope="module")
-def suite():
-    return load_suite(SUITE)
+def suite(split):
+    return load_suite(SPLITS[split][0])
 
 
 @pytest.fixture(scope="module")
@@ -53,43 +63,79 @@ def worlds(suite):
     }
 
 
-# ---- the suite file ---------------------------------------------------------------------------
+# ---- the suite files --------------------------------------------------------------------------
 
 
-def test_suite_size_and_kinds(suite):
+def test_suite_size_and_kinds(suite, split):
+    _, least, per_kind, absent = SPLITS[split]
     counts = suite.kinds()
-    assert len(suite.questions) >= 220
-    assert set(counts) == set(KINDS)
-    assert all(counts[k] >= 20 for k in KINDS), counts
+    assert len(suite.questions) - counts.get("absent", 0) >= least
+    assert set(counts) == {*KINDS, "absent"}
+    assert all(counts[k] >= per_kind for k in KINDS), counts
+    assert counts["absent"] >= absent
     assert len({q.id for q in suite.questions}) == len(suite.questions)
     assert len({q.question.lower() for q in suite.questions}) == len(suite.questions), (
         "a question is repeated"
     )
 
 
+def test_the_halves_share_no_world_and_no_question():
+    dev, test = load_suite(SUITE), load_suite(TEST)
+    assert set(dev.worlds) == {"medium-4", "medium-5"}
+    assert set(test.worlds) == {"medium-11", "medium-12"}
+    assert not {q.id for q in dev.questions} & {q.id for q in test.questions}
+    assert not {q.question.lower() for q in dev.questions} & {q.question.lower() for q in test.questions}
+    assert all(re.fullmatch(r"t1[12]-[a-z_]+-\d\d", q.id) for q in test.questions)
+    for q in test.questions:
+        assert q.id.startswith(f"t{q.world.removeprefix('medium-')}-"), q.id
+
+
 def test_every_truth_resolves_and_its_basis_holds(suite, worlds):
-    """Every ref exists in its world and every stated reason (nearest, route, unique...) still holds."""
+    """Every ref exists in its world and every stated reason (nearest, route, unique, absent...) still
+    holds."""
     total = 0
     for name, world in worlds.items():
         cases = suite_cases(suite, name, world)
         total += len(cases)
         for case in cases:
-            assert case.category in KINDS
-            assert all(math.isfinite(v) for c in case.meta["candidates"] for v in c)
+            assert case.category in (*KINDS, "absent")
+            assert case.kind == "position"
+            if case.meta["absent"]:
+                assert case.meta["candidates"] == [] and all(math.isnan(v) for v in case.truth)
+            else:
+                assert case.meta["candidates"]
+                assert all(math.isfinite(v) for c in case.meta["candidates"] for v in c)
     assert total == len(suite.questions)
+
+
+def test_absent_questions(suite):
+    """Absent questions ask about one thing each, in every style but need, plain and spatial."""
+    absent = [q for q in suite.questions if q.kind == "absent"]
+    assert absent
+    for q in absent:
+        assert q.truth["refs"] == [] and q.truth["rule"] == "absent", q.id
+        assert len(q.truth["basis"]["absent"]) == 1, q.id
+        assert "need" not in q.tags, q.id
+    styles = Counter(t for q in absent for t in q.tags)
+    assert {"stated_position", "superlative", "route", "together", "near_miss", "typo"} <= set(styles), styles
+    assert sum(not q.tags or q.tags == ["near_miss"] for q in absent) >= 2  # some plain ones
+    near_misses = [q for q in absent if "near_miss" in q.tags]
+    assert len(near_misses) >= 4
+    assert all(" " in q.truth["basis"]["absent"][0] for q in near_misses)  # "colour kind"
 
 
 def test_most_truths_carry_a_basis(suite):
     """Only plain room look-ups ("where is Room 224?") may go without a stated reason."""
     unbased = [q for q in suite.questions if "basis" not in q.truth]
+    assert all(q.truth.get("basis", {}).get("absent") for q in suite.questions if q.kind == "absent")
     assert all(q.truth["rule"] == "room_centroid" for q in unbased), [q.id for q in unbased]
 
 
 def test_kind_specific_surface(suite):
     for q in suite.questions:
-        if q.kind == "lowercase":
+        if q.kind == "lowercase" or "lowercase" in q.tags:
             assert q.question == q.question.lower(), q.id
-        if q.kind == "no_question_mark":
+        if q.kind == "no_question_mark" or "no_question_mark" in q.tags:
             assert "?" not in q.question, q.id
         if q.kind == "stated_position":
             assert q.expected["at"] is not None, q.id
@@ -99,12 +145,13 @@ def test_kind_specific_surface(suite):
             assert q.expected["things"] and len(q.expected["things"]) >= 3, q.id
         if q.kind == "need":
             assert q.truth["rule"] == "any_of", q.id
+        assert (q.kind == "absent") == (q.truth["rule"] == "absent"), q.id
 
 
-def test_stated_positions_are_written_in_the_question(suite):
+def test_stated_positions_are_written_in_the_question(suite, split):
     """``expected.at`` is the x, y the question states (z dropped), in that order."""
     stated = [q for q in suite.questions if q.expected["at"] is not None]
-    assert len(stated) >= 20
+    assert len(stated) >= (20 if split == "dev" else 15)
     for q in stated:
         numbers = [float(v) for v in re.findall(r"-?\d+(?:\.\d+)?", q.question)]
         pairs = list(zip(numbers, numbers[1:], strict=False))
@@ -132,10 +179,11 @@ def _edit_kind(wrote: str, meant: str) -> str | None:
 
 
 def test_each_typo_is_exactly_one_letter_edit(suite):
-    typos = [q for q in suite.questions if q.kind == "typo"]
+    typos = [q for q in suite.questions if q.kind == "typo" or q.typo is not None]
     assert typos
     for q in typos:
         assert q.typo is not None, q.id
+        assert q.kind == "typo" or "typo" in q.tags, q.id
         wrote, meant = q.typo
         kind = _edit_kind(wrote, meant)
         assert kind is not None, (q.id, wrote, meant)
@@ -333,6 +381,7 @@ EXTRA_TAGS = {
     "typo:delete",
     "typo:substitute",
     "typo:swap",
+    "near_miss",
 }
 
 

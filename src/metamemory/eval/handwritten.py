@@ -17,7 +17,15 @@ Truth rules (a ref is an object id, a room name or ``sign:TEXT``, the sign readi
 - ``object``: the one object's position;
 - ``room_centroid``: the area centroid of the one room's polygon;
 - ``centroid``: the mean position of the listed objects (where one stands to see them all);
-- ``any_of``: any listed object or room counts: the error is the distance to the nearest of them.
+- ``any_of``: any listed object or room counts: the error is the distance to the nearest of them;
+- ``absent``: the thing asked about is nowhere in the world (``"refs": []``, ``"basis": {"absent":
+  [ITEM]}``): no position is right, the one right answer is a refusal. Its case is a "position"
+  case marked ``meta["absent"]`` with a NaN truth and no candidates; :func:`rescore` gives its row
+  no error and says whether the answer refused (:func:`refused`).
+
+An answer *refuses* when it gives no position and its reason starts with
+:data:`metamemory.types.NOT_SEEN` ("not seen"): the answer to a question about an absent thing. The
+same refusal on an answerable question is a miss, counted apart from a wrong position.
 
 A truth may carry a ``basis`` saying why its refs are the unique right answer ("the nearest bench
 to the Library", "the one room holding a sofa, an ATM and a chess table"); it is re-checked against
@@ -38,11 +46,14 @@ from typing import Any
 
 from .. import jsonio
 from ..errors import MetamemoryError
+from ..types import NOT_SEEN
 from .base import Case
 from .metrics import planar_error
 
 SUITE_VERSION = 1
-RULES = ("object", "any_of", "room_centroid", "centroid")
+RULES = ("object", "any_of", "room_centroid", "centroid", "absent")
+#: the rule (and the question kind) of a question about a thing the world does not hold
+ABSENT = "absent"
 EXPECTED_KEYS = ("target", "things", "start", "end", "landmark", "at", "direction", "nearest")
 DIRECTIONS = ("north", "north-east", "east", "south-east", "south", "south-west", "west", "north-west")
 DATASET = "handwritten"
@@ -128,7 +139,9 @@ def _question(entry: Any, i: int, worlds: dict[str, Any], path: Path) -> Questio
     if not isinstance(truth, dict) or truth.get("rule") not in RULES:
         raise SuiteError(f"{where}: truth needs a rule, one of {', '.join(RULES)}")
     refs = truth.get("refs")
-    if not isinstance(refs, list) or not refs or not all(isinstance(r, str) for r in refs):
+    if truth["rule"] == ABSENT:
+        _check_absent(truth, where)
+    elif not isinstance(refs, list) or not refs or not all(isinstance(r, str) for r in refs):
         raise SuiteError(f"{where}: truth refs must be a non-empty list of object ids / room names")
     if truth["rule"] in ("object", "room_centroid") and len(refs) != 1:
         raise SuiteError(f"{where}: rule {truth['rule']!r} takes exactly one ref, got {len(refs)}")
@@ -136,6 +149,10 @@ def _question(entry: Any, i: int, worlds: dict[str, Any], path: Path) -> Questio
         raise SuiteError(f"{where}: rule 'centroid' takes two or more object refs")
     if truth.get("basis") is not None and not isinstance(truth["basis"], dict):
         raise SuiteError(f"{where}: truth basis must be an object (see metamemory.eval.truth_checks)")
+    if (truth["rule"] == ABSENT) != (entry["kind"] == ABSENT):
+        raise SuiteError(f"{where}: the kind 'absent' and the rule 'absent' go together")
+    if truth["rule"] != ABSENT and "absent" in (truth.get("basis") or {}):
+        raise SuiteError(f"{where}: an 'absent' basis goes with the rule 'absent', not {truth['rule']!r}")
     _check_expected(entry["expected"], where)
     typo = entry.get("typo")
     if typo is not None:
@@ -153,6 +170,19 @@ def _question(entry: Any, i: int, worlds: dict[str, Any], path: Path) -> Questio
         entry["expected"],
         None if typo is None else (typo[0], typo[1]),
     )
+
+
+def _check_absent(truth: dict[str, Any], where: str) -> None:
+    """An ``absent`` truth: no refs, and a basis naming the absent item(s)."""
+    if truth.get("refs") != []:
+        raise SuiteError(
+            f"{where}: an 'absent' truth names no refs (\"refs\": []), got {truth.get('refs')!r}"
+        )
+    items = (truth.get("basis") or {}).get("absent") if isinstance(truth.get("basis"), dict) else None
+    if not (isinstance(items, list) and items and all(isinstance(i, str) and i.strip() for i in items)):
+        raise SuiteError(
+            f'{where}: an \'absent\' truth needs "basis": {{"absent": ["kind" or "colour kind", ...]}}'
+        )
 
 
 def _check_expected(expected: Any, where: str) -> None:
@@ -204,7 +234,8 @@ def ref_points(world: dict[str, Any]) -> dict[str, tuple[float, float]]:
 
 
 def resolve_truth(truth: dict[str, Any], world: dict[str, Any], where: str = "") -> list[tuple[float, float]]:
-    """The accepted answer positions: one point, or for ``any_of`` one per ref.
+    """The accepted answer positions: one point, or for ``any_of`` one per ref; none for ``absent``
+    (after checking that the world holds nothing the basis names).
 
     Raises :class:`SuiteError` for a ref the world lacks and
     :class:`~metamemory.eval.truth_checks.BasisError` when the truth's basis does not hold.
@@ -215,6 +246,15 @@ def resolve_truth(truth: dict[str, Any], world: dict[str, Any], where: str = "")
     objects = {str(o["id"]) for o in world.get("objects", [])} | {r for r in points if r.startswith("sign:")}
     rooms = {str(r["name"]) for r in world.get("rooms", [])}
     refs, rule = truth["refs"], truth["rule"]
+    if rule == ABSENT:
+        if refs:
+            raise SuiteError(f"{where}: an 'absent' truth names no refs, got {refs}")
+        if "absent" not in (truth.get("basis") or {}):
+            raise SuiteError(f'{where}: an \'absent\' truth needs "basis": {{"absent": [...]}}')
+        check_basis(truth, world, points, where)
+        return []
+    if "absent" in (truth.get("basis") or {}):
+        raise SuiteError(f"{where}: an 'absent' basis goes with the rule 'absent', not {rule!r}")
     unknown = [r for r in refs if r not in points]
     if unknown:
         raise SuiteError(
@@ -236,36 +276,67 @@ def suite_cases(suite: HandSuite, world_name: str, world: dict[str, Any]) -> lis
     """The suite's questions about ``world_name`` as cases, category = kind.
 
     ``case.truth`` is the first accepted position; ``meta["candidates"]`` holds them all (see
-    :func:`rescore`).
+    :func:`rescore`). A question about an absent thing is a "position" case with ``meta["absent"]``
+    True, truth (NaN, NaN) and no candidates.
     """
     cases = []
     for q in suite.questions:
         if q.world != world_name:
             continue
         candidates = resolve_truth(q.truth, world, f"question {q.id!r} ({world_name})")
+        absent = q.truth["rule"] == ABSENT
         cases.append(
             Case(
                 id=q.id,
                 category=q.kind,
                 question=q.question,
-                truth=candidates[0],
+                truth=(math.nan, math.nan) if absent else candidates[0],
                 truth_of="object",
                 dataset=DATASET,
                 sequence=world_name,
+                kind="position",
                 meta={
                     "tags": q.tags,
                     "rule": q.truth["rule"],
                     "refs": q.truth["refs"],
                     "candidates": [list(c) for c in candidates],
                     "expected": q.expected,
+                    "absent": absent,
                 },
             )
         )
     return cases
 
 
+def is_absent(case_or_row: Case | dict[str, Any]) -> bool:
+    """Whether a case (or a row :func:`rescore` scored) asks about a thing its world does not hold."""
+    if isinstance(case_or_row, Case):
+        return bool(case_or_row.meta.get("absent"))
+    return bool(case_or_row.get("absent"))
+
+
+def refused(row: dict[str, Any]) -> bool:
+    """The answer refuses: no position, and a reason starting with :data:`~metamemory.types.NOT_SEEN`."""
+    return row.get("answer") is None and str(row.get("reason") or "").startswith(NOT_SEEN)
+
+
 def rescore(row: dict[str, Any], case: Case) -> dict[str, Any]:
-    """``row`` (from :func:`metamemory.eval.runner.run_eval`) scored against the nearest accepted answer."""
+    """``row`` (from :func:`metamemory.eval.runner.run_eval`) scored against the nearest accepted answer.
+
+    Adds ``absent`` and ``refused`` (:func:`refused`). An absent case's row has no error, no truth
+    point and fails every distance threshold: it is right only when ``refused``.
+    """
+    if is_absent(case):
+        return {
+            **row,
+            "truth": None,
+            "error": None,
+            "success@15": False,
+            "success@5": False,
+            "tags": case.meta.get("tags", []),
+            "absent": True,
+            "refused": refused(row),
+        }
     candidates = case.meta.get("candidates") or [list(case.truth)]
     errors = [planar_error(row["answer"], c) for c in candidates]
     best = min(range(len(errors)), key=errors.__getitem__)
@@ -277,4 +348,6 @@ def rescore(row: dict[str, Any], case: Case) -> dict[str, Any]:
         "success@15": error <= 15.0,
         "success@5": error <= 5.0,
         "tags": case.meta.get("tags", []),
+        "absent": False,
+        "refused": refused(row),
     }

@@ -16,6 +16,9 @@ a colour: ``"trash bin"``, ``"red sofa"``; a *place* is a ref (object id, room, 
 - ``{"seen_together": [ITEM, ...]}``: one room holds them all, each exactly once (refs: those objects);
 - ``{"all": [ITEM, ...], "room_types": [TYPE, ...]}``: every object of the items and every room of
   the types (the ``any_of`` truth of a need).
+- ``{"absent": [ITEM, ...]}``: the world holds none of the items: no object is one (nor one of
+  its synonyms, nor a kind naming it: "fountain" is in "water fountain"), and no room name or
+  type or sign reads it (:func:`absent_violations`; an ``absent`` truth, refs ``[]``).
 
 Margins are the question generator's (:mod:`metamemory.sim.questions`), distances straight-line.
 """
@@ -37,10 +40,10 @@ from ..sim.questions import (
     ROUTE_MAX_DETOUR_FRACTION,
     ROUTE_MAX_DETOUR_M,
 )
+from ..sim.vocabulary import kind_phrases, tokens
 
 Point = tuple[float, float]
 Scored = list[tuple[float, dict[str, Any]]]
-
 
 
 class BasisError(MetamemoryError):
@@ -176,6 +179,14 @@ def basis_refs(
                 raise BasisError(f"{where}: basis {basis}: {room} holds {len(inside)} of {item!r}, not one")
             chosen.append(inside[0])
         return chosen
+    if "absent" in basis:
+        for item in basis["absent"]:
+            found = absent_violations(world, item)
+            if found:
+                raise BasisError(
+                    f"{where}: basis {basis}: {item!r} is not absent from this world: {', '.join(found[:5])}"
+                )
+        return []
     if "all" in basis or "room_types" in basis:
         refs = [o["id"] for item in basis.get("all", []) for o in matching(world, item)]
         refs += [r["name"] for r in world.get("rooms", []) if r["type"] in basis.get("room_types", [])]
@@ -189,3 +200,37 @@ def rooms_holding(world: dict[str, Any], items: list[str]) -> set[str]:
     """Rooms holding at least one object of every item."""
     held = [{o["room"] for o in matching(world, item)} for item in items]
     return set.intersection(*held) if held else set()
+
+
+def absent_violations(world: dict[str, Any], item: str) -> list[str]:
+    """What in ``world`` is (or may be read as) ``item``; empty when the item is absent.
+
+    Words are compared as :func:`metamemory.sim.vocabulary.tokens` (lower case, singular) and a kind
+    stands for its synonyms (:func:`~metamemory.sim.vocabulary.kind_phrases`: a "fridge" is a
+    refrigerator). An object counts when one of its kind's phrases holds one of the item's as
+    consecutive words ("fountain" is in "water fountain", a water dispenser's synonym; "table" in
+    "chess table") and, for a coloured item, it has that colour; a room counts when its name or
+    type holds the item's words, a sign when its text does.
+    """
+    colour, kind = split_item(item)
+    phrases = kind_phrases(kind)
+    if not phrases:
+        raise BasisError(f"absent item {item!r} names no kind")
+
+    def holds(words: tuple[str, ...], wanted: set[tuple[str, ...]]) -> bool:
+        return any(words[i : i + len(w)] == w for w in wanted for i in range(len(words) - len(w) + 1))
+
+    found = [
+        f"object {o['id']} ({o['color']} {o['kind']}, in {o['room']})"
+        for o in world.get("objects", [])
+        if (not colour or o["color"] == colour)
+        and any(holds(own, phrases) for own in kind_phrases(str(o["kind"])))
+    ]
+    named = {tuple(tokens(colour)) + p for p in phrases}
+    for r in world.get("rooms", []):
+        if holds(tuple(tokens(str(r["name"]))), named) or holds(tuple(tokens(str(r.get("type", "")))), named):
+            found.append(f"room {r['name']!r} ({r.get('type')})")
+    found += [
+        f"sign {s['text']!r}" for s in world.get("signs", []) if holds(tuple(tokens(str(s["text"]))), named)
+    ]
+    return found
