@@ -1,6 +1,6 @@
 """Reading a time a person or a model wrote: ISO 8601 or unix seconds, in one place.
 
-Used by ``--now`` (:func:`metamemory.agent.timeref.parse_now`) and by the tools' ``after`` /
+Used by ``--now`` (:func:`metamemory.language.timeref.parse_now`) and by the tools' ``after`` /
 ``before`` bounds (:mod:`metamemory.tools.timebounds`), which word their own errors.
 """
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from metamemory.agent.parse import parse_question, position_form, question_kind
+from metamemory.language.parse import parse_question, position_form, question_kind
 
 PREAMBLE = (
     "You started moving at 2023-01-16 10:55:32. The current time is 2023-01-16 11:03:02 and you are "

@@ -7,8 +7,8 @@ from typing import Any
 
 import pytest
 
-from metamemory.agent.parse import ParsedQuestion, QuestionError, parse_question, split_list
 from metamemory.errors import MetamemoryError
+from metamemory.language.parse import ParsedQuestion, QuestionError, parse_question, split_list
 from metamemory.sim.questions import _PHRASES
 
 EMPTY: dict[str, Any] = {

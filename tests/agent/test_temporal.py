@@ -117,7 +117,7 @@ def test_leaving_and_entering_are_the_ends_of_the_stay(memory):
 
 def test_an_event_is_timed_by_the_place_it_happened_at(memory):
     """"cross the library" is no caption's words: the library's sightings time the crossing."""
-    from metamemory.agent.parse.target import event_object
+    from metamemory.language.parse.target import event_object
 
     assert event_object("get off of the brick sidewalk") == "brick sidewalk"
     assert event_object("exit the first building") == "building" and event_object("red car") is None
@@ -327,7 +327,7 @@ def test_a_lone_confirmation_no_caption_supports_is_no_sighting(memory):
 
 
 def test_a_verb_of_position_is_not_part_of_the_thing():
-    from metamemory.agent.parse import parse_question
+    from metamemory.language.parse import parse_question
 
     assert parse_question("Where did the blue ball stand yesterday?").target == "blue ball"
     assert parse_question("Where did my keys end up?").target == "keys"

@@ -6,8 +6,8 @@ from datetime import UTC, datetime, timedelta, timezone
 
 import pytest
 
-from metamemory.agent.timeref import fit_zone, iso, parse_now, stated_times, time_reference
 from metamemory.errors import MetamemoryError
+from metamemory.language.timeref import fit_zone, iso, parse_now, stated_times, time_reference
 
 NOW = datetime(2026, 12, 15, 17, 0, tzinfo=UTC)
 PARIS_WINTER = timezone(timedelta(hours=1))

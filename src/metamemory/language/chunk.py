@@ -49,7 +49,7 @@ _TOKEN = re.compile(
 #: words after a head that introduce its label or name
 _LABEL = frozenset(["labeled", "labelled", "marked", "reading", "reads", "saying", "says", "called", "named"])
 #: prepositions whose phrase is where the thing is, not what it is
-_LOCATIVE = frozenset(
+LOCATIVE = frozenset(
     ["in", "on", "at", "inside", "by", "near", "under", "above", "behind", "beside", "outside", "from"]
 )
 _RELATIVE = frozenset(["that", "which", "who", "where"])
@@ -175,7 +175,10 @@ def _pair(before: Token, after: Token) -> bool:
 
 def _starts(toks: list[Token], i: int) -> bool:
     """Can a noun phrase start at ``i``? A nominal word, or a participle before one ("parked van")."""
-    return _nominal(toks[i]) or _premodifier(toks[i], toks[i + 1] if i + 1 < len(toks) else None)
+    if _nominal(toks[i]):
+        return True
+    # "really need your help": an adverb before a verb, not a modifier of a noun
+    return _premodifier(toks[i], toks[i + 1] if i + 1 < len(toks) else None) and not _verb_at(toks, i + 1)
 
 
 _SUBJECTS = frozenset(["i", "you", "we", "they", "he", "she", "it"])
@@ -225,9 +228,51 @@ def _join(toks: list[Token]) -> str:
     return out
 
 
+#: words that may stand between a verb and its object: "point out the bin", "pick up a cup"
+_PARTICLES = frozenset(["out", "up", "down", "over", "back", "off"])
+#: object pronouns a verb may take before its object: "fetch me the cup", "show us the exit"
+_OBJECT_PRONOUNS = frozenset(["me", "us", "him", "her", "them"])
+#: determiners that open a verb's object ("that"/"which" also open relative clauses: "sign that says")
+_OBJECT_DETERMINERS = DETERMINERS - frozenset(["this", "that", "these", "those"])
+
+
+def _verb_before_object(toks: list[Token], i: int) -> bool:
+    """A word that can be a verb, right before its object, is one: "spot the sofa", "point out the
+    bin", "fetch me a cup". A noun is not followed by a determiner in English (bar relative clauses
+    without "that", which follow a determiner-led phrase: "the sofa the robot passed"), so a verb
+    reading not preceded by a determiner or a modifier and followed by one is the verb."""
+    tok = toks[i]
+    if tok.kind != "word" or "VERB" not in readings(tok.low):
+        return False
+    if i > 0 and toks[i - 1].kind in ("word", "number", "quote") and (
+        toks[i - 1].low in DETERMINERS or _nominal(toks[i - 1])
+    ):
+        return False
+    j = i + 1
+    while j < len(toks) and toks[j].low in _PARTICLES:
+        j += 1
+    if j < len(toks) and toks[j].low in _OBJECT_PRONOUNS:
+        # "guide me to the exit", "show us where": after its object pronoun, a verb goes on
+        j += 1
+        return j < len(toks) and toks[j].kind == "word" and (toks[j].low in PREPOSITIONS or _opens_object(toks[j]))
+    return j < len(toks) and toks[j].kind == "word" and _opens_object(toks[j])
+
+
+def _opens_object(tok: Token) -> bool:
+    """Can ``tok`` open a verb's object: a determiner ("spot *the* sofa") or a wh-clause ("know *where*")?"""
+    return tok.low in _OBJECT_DETERMINERS or tok.low in WH_WORDS
+
+
+def _verb_at(toks: list[Token], i: int) -> bool:
+    """Is token ``i`` a verb before its object, or the particle of one ("point *out* the bin")?"""
+    if _verb_before_object(toks, i):
+        return True
+    return toks[i].low in _PARTICLES and i > 0 and _verb_before_object(toks, i - 1)
+
+
 def _phrase_at(toks: list[Token], i: int) -> tuple[Phrase, int] | None:
     """The first noun phrase at or after token ``i`` and the index just past it."""
-    while i < len(toks) and (not _starts(toks, i) or _after_subject(toks, i)):
+    while i < len(toks) and (not _starts(toks, i) or _after_subject(toks, i) or _verb_at(toks, i)):
         i += 1
     if i >= len(toks):
         return None
@@ -329,7 +374,7 @@ def _context(toks: list[Token], j: int) -> str:
     or a relative clause with content ("where you enter the building"); "" otherwise."""
     if j >= len(toks):
         return ""
-    if toks[j].low in _LOCATIVE:
+    if toks[j].low in LOCATIVE:
         k = _skip_det(toks, j + 1)
         end = _body(toks, k)
         return _join(toks[j:end]) if end > k else ""

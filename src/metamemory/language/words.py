@@ -19,7 +19,10 @@ def wordset(text: str) -> frozenset[str]:
 
 COLOURS = wordset("""black white red green blue yellow orange purple pink brown grey gray silver gold golden beige
     navy cyan magenta teal maroon violet tan cream turquoise""")
-_COLOUR_ALIASES = {"gray": "grey", "golden": "gold"}
+#: colour words written another way, and the spelling every module compares them in
+COLOUR_ALIASES = {"gray": "grey", "golden": "gold"}
+#: words that shade a colour ("dark blue", "light grey")
+COLOUR_SHADES = frozenset(["dark", "light", "bright", "pale"])
 
 DETERMINERS = wordset(
     "a an the this that these those my our your his her their its some any every each another"
@@ -123,7 +126,7 @@ def tokens(text: str) -> list[str]:
 def colour(word: str) -> str | None:
     """The canonical colour a word names ("gray" -> "grey"), or None."""
     w = word.lower()
-    return _COLOUR_ALIASES.get(w, w) if w in COLOURS else None
+    return COLOUR_ALIASES.get(w, w) if w in COLOURS else None
 
 
 @lru_cache(maxsize=65536)
@@ -165,6 +168,26 @@ def lemma(word: str) -> str:
     if found:
         return w
     if w.endswith("s") and not w.endswith(("ss", "us", "is")):
+        oov = getAllLemmasOOV(w, upos="NOUN")
+        if oov.get("NOUN"):
+            return oov["NOUN"][0].lower()
+    return w
+
+
+@lru_cache(maxsize=65536)
+def singular(word: str) -> str:
+    """The singular of a noun, by ``lemminflect`` ("benches" -> "bench", "buses" -> "bus",
+    "shelves" -> "shelf"); a word that is no plural noun is returned as it is (lower-cased). The one
+    singulariser: the parser, the caption matcher and the simulator's vocabulary all use it."""
+    w = word.lower()
+    if len(w) <= 3 or not w.isalpha() or w.endswith(("ss", "us", "is")):
+        return w
+    from lemminflect import getAllLemmas, getAllLemmasOOV
+
+    found = getAllLemmas(w)
+    if "NOUN" in found:
+        return found["NOUN"][0].lower()
+    if not found and w.endswith("s"):
         oov = getAllLemmasOOV(w, upos="NOUN")
         if oov.get("NOUN"):
             return oov["NOUN"][0].lower()

@@ -236,7 +236,7 @@ class MemoryService:
         """Import the planner, load the store's vectors, build the topological map and the word
         statistics now, so that no request pays for them."""
         from ..agent import ask as _agent  # noqa: F401 - importing is the point
-        from ..agent.parse import parse_question
+        from ..language.parse import parse_question
         from ..language.spelling import correct
         from ..tools.context import caption_stats
         from ..topomap import import_dependencies

@@ -9,27 +9,15 @@ tokenises both with :func:`tokens`, so a question, a caption and a verification 
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 
+from ..language.words import COLOUR_ALIASES, singular
+from ..language.words import COLOURS as LEXICON_COLOURS
 from .catalog import COLORS
 
-#: colour words a caption or a question may use: the colours objects are painted in, and more
-COLOURS = frozenset(COLORS) | frozenset(
-    [
-        "pink",
-        "beige",
-        "gold",
-        "cyan",
-        "magenta",
-        "teal",
-        "navy",
-        "maroon",
-        "violet",
-        "tan",
-        "cream",
-        "turquoise",
-    ]
-)
-COLOUR_ALIASES = {"gray": "grey", "golden": "gold"}
+#: colour words a caption or a question may use: the colours objects are painted in, and the
+#: lexicon's (:mod:`metamemory.language.words`), in their canonical spelling
+COLOURS = frozenset(COLORS) | frozenset(COLOUR_ALIASES.get(c, c) for c in LEXICON_COLOURS)
 
 # each group is one concept; any phrase of a group names every kind in it
 SYNONYM_GROUPS = (
@@ -148,20 +136,6 @@ PUNCTUATION = frozenset(",.;:!?")
 _ACRONYMS = {"atm": "ATM", "tv": "TV"}
 
 
-def singular(word: str) -> str:
-    if len(word) <= 3 or word.endswith(("ss", "us", "is")):
-        return word
-    if word.endswith("ves") and word[:-3].endswith(("shel", "lea", "hal")):  # (book)shelves, leaves
-        return word[:-3] + "f"
-    if word.endswith("ies"):
-        return word[:-3] + "y"
-    if word.endswith(("ches", "shes", "xes", "sses", "zes")):
-        return word[:-2]
-    if word.endswith("s"):
-        return word[:-1]
-    return word
-
-
 def tokens(text: str, punctuation: bool = False) -> list[str]:
     """Lower-case singular word tokens (``"Trash-cans!"`` -> ``["trash", "can"]``)."""
     pattern = r"[a-z0-9]+|[,.;:!?]" if punctuation else r"[a-z0-9]+"
@@ -172,16 +146,21 @@ def _phrase(kind: str) -> tuple[str, ...]:
     return tuple(tokens(kind.replace("_", " ")))
 
 
-_GROUP_OF: dict[tuple[str, ...], int] = {}
-for _i, _group in enumerate(SYNONYM_GROUPS):
-    for _p in _group:
-        _GROUP_OF.setdefault(_phrase(_p), _i)
+@lru_cache(maxsize=1)
+def _group_of() -> dict[tuple[str, ...], int]:
+    """Synonym group of each phrase; built on first use (tokens singularise through lemminflect,
+    which reading a simulated folder need not load)."""
+    out: dict[tuple[str, ...], int] = {}
+    for i, group in enumerate(SYNONYM_GROUPS):
+        for p in group:
+            out.setdefault(_phrase(p), i)
+    return out
 
 
 def kind_phrases(kind: str) -> set[tuple[str, ...]]:
     """The kind and its synonyms, as token tuples (``"trash can"`` -> bin, trash bin, garbage...)."""
     own = _phrase(kind)
-    group = _GROUP_OF.get(own)
+    group = _group_of().get(own)
     if group is None:
         return {own} if own else set()
     return {own} | {_phrase(p) for p in SYNONYM_GROUPS[group]}

@@ -7,7 +7,7 @@ top-down, then re-ranking the leaves it reached by meaning and distance (:mod:`.
 has the LLM write every summary (``prompts/erag_summarize.txt``) and choose the branches
 (``prompts/erag_choose.txt``); the offline variant replaces both by fixed stand-ins.
 
-The question is parsed by :func:`metamemory.agent.parse.parse_question` in both variants (query =
+The question is parsed by :func:`metamemory.language.parse.parse_question` in both variants (query =
 target, or the listed things of a local question; reference = stated position, a landmark's or a
 route's ends, located by their own descent). The forest is built over the memories inside
 ``case.time_window`` and cached per (memory root, memory count, time window). Raw images and the

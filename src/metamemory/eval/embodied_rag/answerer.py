@@ -7,9 +7,9 @@ import time
 from collections import OrderedDict
 from typing import TYPE_CHECKING, Any
 
-from ...agent.parse import parse_question
 from ...backends.base import parse_json_object
 from ...errors import MalformedReplyError, MetamemoryError
+from ...language.parse import parse_question
 from ...prompts import load_prompt
 from ...trace import Trace
 from ...types import Answer, MemoryRecord

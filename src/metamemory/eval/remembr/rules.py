@@ -7,7 +7,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from ...agent.parse import ParsedQuestion, parse_question
+from ...language.parse import ParsedQuestion, parse_question
 from ...trace import Trace
 from ...types import MemoryRecord
 from ..common import coverage, direction_vector, segment_distance
@@ -29,7 +29,7 @@ class RuleChoice:
 class RemembrRules:
     """ReMEmbR's LLM decisions made by rules, over the same three tools (recorded in the trace).
 
-    - the question is parsed with :func:`metamemory.agent.parse.parse_question`;
+    - the question is parsed with :func:`metamemory.language.parse.parse_question`;
     - **find**: text retrieval for the target (k=8); the memory whose caption mentions the most of
       the target's words wins, ties (and no mention at all) by similarity rank;
     - **nearest / near_landmark / direction**: the reference point is the stated position

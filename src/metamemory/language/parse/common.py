@@ -5,8 +5,10 @@ from __future__ import annotations
 import re
 
 from ...compass import DIRECTION_WORD
-from ...language.chunk import noun_phrase
-from ...language.words import TIME_WORDS, lemma
+from ..chunk import noun_phrase
+from ..words import COLOUR_SHADES, TIME_WORDS
+from ..words import COLOURS as LEXICON_COLOURS
+from ..words import singular as singular_word
 
 F = re.IGNORECASE
 
@@ -32,9 +34,8 @@ SELF = re.compile(
     r"(?:position|location)|(?:my|our)\s+(?:place|spot)|this\s+(?:position|point|spot))$",
     F,
 )
-COLOURS = (
-    r"black|white|red|green|blue|yellow|orange|purple|pink|brown|grey|gray|silver|gold|beige|navy|dark|light"
-)
+#: a colour word or shade, as a regex alternation built from the lexicon
+COLOURS = "|".join(sorted(LEXICON_COLOURS | COLOUR_SHADES, key=lambda w: (-len(w), w)))
 POLITE = re.compile(
     r"^(?:(?:hey|hi|hello|ok|okay|excuse\s+me|sorry|um+|uh+|well|so|oh)(?:\s+(?:robot|there))?\s*[,!.]?\s*"
     r"|robot\s*[,:]\s*|please\s*,?\s*|so\s*,?\s+|and\s+|but\s+|now\s*,\s*|also\s*,?\s+)+",
@@ -96,7 +97,7 @@ def landmark(s: str | None) -> str | None:
 def singular(s: str) -> str:
     """'bus stops' -> 'bus stop' (the last word only; case kept)."""
     head, _, last = s.rpartition(" ")
-    base = lemma(last)
+    base = singular_word(last)
     if base != last.lower():
         last = last[: len(base)] if last.lower().startswith(base) else base
     return f"{head} {last}" if head else last

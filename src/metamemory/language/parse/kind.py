@@ -21,13 +21,25 @@ Embedded questions are read inside their frame: "Do you remember when I saw ..."
 from __future__ import annotations
 
 import re
+from enum import StrEnum
 
-from ...language.words import normalise
 from ..timeref import stated_times
+from ..words import normalise
 from .common import POLITE, F, sentences, strip_punct
 
-POSITION, TIME, DURATION, BINARY, TEXT = "position", "time", "duration", "binary", "text"
-KINDS = (POSITION, TIME, DURATION, BINARY, TEXT)
+
+class Kind(StrEnum):
+    """The kind of answer a question asks for (a ``str``: it compares and serialises as its value)."""
+
+    POSITION = "position"
+    TIME = "time"
+    DURATION = "duration"
+    BINARY = "binary"
+    TEXT = "text"
+
+
+POSITION, TIME, DURATION, BINARY, TEXT = Kind.POSITION, Kind.TIME, Kind.DURATION, Kind.BINARY, Kind.TEXT
+KINDS = tuple(Kind)
 
 _AUX = r"(?:did|do|does|have|has|had|was|were|is|are|am|will|would|can|could|should|shall|may|might)"
 _SUBJ = r"(?:i|you|we|they|he|she|it|there|the|a|an|any|my|your|our|this|that|these|those|someone|anyone)"
@@ -40,7 +52,7 @@ _FRAME = re.compile(
     r"would\s+you\s+be\s+so\s+kind\s+as\s+to\s+tell\s+me)\s+(?=(?:where|when|what|which|who|how|whether|if)\b)",
     F,
 )
-_LEADS: list[tuple[str, re.Pattern[str]]] = [
+_LEADS: list[tuple[Kind, re.Pattern[str]]] = [
     (kind, re.compile("^(?:" + p + r")(?![\w'])", F))
     for kind, p in (
         (TIME, r"how\s+long\s+ago|since\s+when|(?:at\s+)?what\s+time|when"),
@@ -142,7 +154,7 @@ def _binary(s: str) -> str:
     return BINARY
 
 
-def question_sentence(text: str) -> tuple[str, str]:
+def question_sentence(text: str) -> tuple[Kind, str]:
     """(kind, the sentence that asks), the stated clock cut out first (anything but text: a
     position, for the parser to refuse)."""
     if not isinstance(text, str):
@@ -157,7 +169,7 @@ def question_sentence(text: str) -> tuple[str, str]:
     return POSITION, parts[-1] if parts else norm
 
 
-def question_kind(text: str) -> str:
+def question_kind(text: str) -> Kind:
     """The kind of answer ``text`` asks for: one of :data:`KINDS` (see the module docs)."""
     return question_sentence(text)[0]
 

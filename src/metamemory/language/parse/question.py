@@ -19,25 +19,31 @@ from __future__ import annotations
 
 import re
 from dataclasses import asdict, dataclass, field
+from enum import StrEnum
 from typing import Any
 
 from ...errors import MetamemoryError
-from ...language.needs import things_for
-from ...language.words import COLOURS, normalise, tokens
+from ..needs import things_for
+from ..words import COLOURS, normalise, tokens
 from .clauses import Spatial, on_the_way, place_in, place_of, route, spatial
 from .common import join, sentences, singular, strip_punct
-from .kind import POSITION, question_kind
+from .kind import POSITION, Kind, question_kind
 from .local import TOGETHER, where_am_i, which_place
 from .position import extract_position
 from .target import (
+    FIND,
     NEED,
     Target,
+    TargetKind,
     antecedents,
     fallback,
     has_lead,
+    head_of,
+    loose_colour,
     object_list,
     pick_question,
     resolve,
+    structural_targets,
     target,
     vague,
 )
@@ -47,11 +53,42 @@ class QuestionError(MetamemoryError):
     """The question cannot be parsed at all (it is empty or not text)."""
 
 
-@dataclass
-class ParsedQuestion:
+class Category(StrEnum):
+    """What a question is about: one thing (basic), a thing in relation to others (global), or the
+    place the asker is or things are seen together (local)."""
+
+    BASIC = "basic"
+    GLOBAL = "global"
+    LOCAL = "local"
+
+
+class Intent(StrEnum):
+    """The relation a question asks for, summarised (reports and the baselines read it)."""
+
+    FIND = "find"
+    NEAREST = "nearest"
+    ON_ROUTE = "on_route"
+    NEAR_LANDMARK = "near_landmark"
+    DIRECTION = "direction"
+    WHICH_PLACE = "which_place"
+    WHERE_AM_I = "where_am_i"
+
+
+#: a feature's place in the question: (start, end) character offsets into ``Question.normalised``
+Span = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Question:
+    """A question, parsed once (:func:`parse_question`): the one value every answering step reads.
+
+    Each feature it found has a ``confidence`` (0..1) and, where its words stand in the question as
+    written, a ``span`` (offsets into :attr:`normalised`); a target made of the parse's own words
+    ("place to sit") has none."""
+
     text: str
-    category: str  # "basic" | "local" | "global"
-    intent: str  # find | nearest | on_route | near_landmark | direction | which_place | where_am_i
+    category: Category
+    intent: Intent
     target: str | None
     at: tuple[float, float] | None = None
     start: str | None = None
@@ -69,27 +106,66 @@ class ParsedQuestion:
     query: str = ""
     #: how sure the parse is of each feature it set (0..1)
     confidence: dict[str, float] = field(default_factory=dict)
-    #: the kind of answer asked for: position | time | duration | binary | text (:mod:`.kind`)
-    kind: str = POSITION
+    #: the kind of answer asked for (:class:`.kind.Kind`)
+    kind: Kind = POSITION
+    #: what the target is: a thing, a need met by things, or an event (:class:`.target.TargetKind`)
+    target_kind: TargetKind = TargetKind.FIND
+    #: the things the question sentence names, by its structure (:func:`.target.structural_targets`):
+    #: the candidates the memory grounds the target among (:meth:`RulePlanner.ground`)
+    phrases: list[str] = field(default_factory=list)
+    #: the question as the parser read it (quotes, contractions, spacing normalised)
+    normalised: str = ""
+    #: where each feature stands in :attr:`normalised` (features whose words are not there: absent)
+    spans: dict[str, Span] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
         d["at"] = list(self.at) if self.at is not None else None
+        d["spans"] = {k: list(v) for k, v in self.spans.items()}
         return d
+
+
+#: the former name of :class:`Question`
+ParsedQuestion = Question
+
+
+def _number_span(norm: str, at: tuple[float, float] | None) -> Span | None:
+    """Where the stated position's numbers stand: from its x to its y, as written."""
+    if at is None:
+        return None
+    numbers = [(m.start(), m.end(), float(m.group())) for m in re.finditer(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)", norm)]
+    for (s0, _, x), (_, e1, y) in zip(numbers, numbers[1:], strict=False):
+        if x == at[0] and y == at[1]:
+            return (s0, e1)
+    return None
+
+
+def _spans(norm: str, features: dict[str, Any], at_span: Span | None) -> dict[str, Span]:
+    """Where each text feature's words stand in the normalised question (case-insensitive)."""
+    low = norm.lower()
+    out: dict[str, Span] = {}
+    if at_span is not None:
+        out["at"] = at_span
+    for name, value in features.items():
+        if isinstance(value, str) and value:
+            i = low.find(value.lower())
+            if i >= 0:
+                out[name] = (i, i + len(value))
+    return out
 
 
 def _specific(phrase: str) -> bool:
     return bool(COLOURS & set(tokens(phrase))) or " with " in phrase or any(ch.isdigit() for ch in phrase)
 
 
-def _intent(on_route: bool, sp: Spatial) -> str:
+def _intent(on_route: bool, sp: Spatial) -> Intent:
     if on_route:
-        return "on_route"
+        return Intent.ON_ROUTE
     if sp.direction:
-        return "direction"
+        return Intent.DIRECTION
     if sp.landmark:
-        return "near_landmark"
-    return "nearest" if sp.nearest else "find"
+        return Intent.NEAR_LANDMARK
+    return Intent.NEAREST if sp.nearest else Intent.FIND
 
 
 #: "where did/does the X stand (sit, lie, stay ...)": a verb of position after the thing
@@ -100,7 +176,7 @@ _STANDS = re.compile(
 )
 
 
-def parse_question(text: str) -> ParsedQuestion:
+def parse_question(text: str) -> Question:
     """Parse a location question into its features (see the module docs)."""
     if not isinstance(text, str):
         raise QuestionError(
@@ -116,16 +192,19 @@ def parse_question(text: str) -> ParsedQuestion:
     if at is not None:
         confidence["at"] = 1.0 if stated else 0.7
 
-    def result(category: str, intent: str, target_text: str | None, **kw: Any) -> ParsedQuestion:
+    def result(category: str, intent: str, target_text: str | None, **kw: Any) -> Question:
         kw.setdefault("query", target_text or "")
-        return ParsedQuestion(
+        named = {"target": target_text, **{k: kw.get(k) for k in ("start", "end", "landmark", "direction", "need")}}
+        return Question(
             text=text,
-            category=category,
-            intent=intent,
+            category=Category(category),
+            intent=Intent(intent),
             target=target_text,
             at=at,
             confidence=confidence,
             kind=question_kind(text),
+            normalised=norm,
+            spans=_spans(norm, named, _number_span(norm, at)),
             **kw,
         )
 
@@ -171,6 +250,15 @@ def parse_question(text: str) -> ParsedQuestion:
             # a specific first reading ("the grey ball") stands alone; otherwise the memory decides
             first = singular(named[0]) if one_of else named[0]
             found, others, referred = Target(first), [] if _specific(named[0]) else named[1:3], True
+    candidates = structural_targets(q)
+    if found is not None and found.kind == FIND and candidates and head_of(found.text) not in map(head_of, candidates):
+        # the lead's reading named a word the sentence's structure does not take for a thing (a
+        # verb of asking, a word of talk): the first thing the structure names is asked for
+        found = Target(candidates[0], FIND, context=found.context)
+    if found is not None and found.kind == FIND:
+        tint = loose_colour(q, found.text)
+        if tint is not None:  # "the sofa, the grey one": the colour is the sofa's
+            found = Target(f"{tint} {found.text}", FIND, context=found.context)
     if found is not None:
         found = resolve(found, context)
         confidence["target"] = 1.0 if not others else 0.7
@@ -214,4 +302,6 @@ def parse_question(text: str) -> ParsedQuestion:
         need=need,
         alternatives=(things_for(need) if need else []) + others,
         query=query,
+        target_kind=TargetKind(found.kind),
+        phrases=candidates,
     )

@@ -11,12 +11,34 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from enum import StrEnum
 
-from ...language.chunk import noun_phrase, noun_phrases
-from ...language.words import ABSTRACT, COLOURS, PEOPLE, PRONOUNS, STOP_WORDS, TIME_WORDS, tokens
+from ..chunk import LOCATIVE, noun_phrase, noun_phrases, tokenize
+from ..words import (
+    ABSTRACT,
+    COLOURS,
+    PEOPLE,
+    PRONOUNS,
+    STOP_WORDS,
+    TIME_WORDS,
+    WH_WORDS,
+    colour,
+    lemma,
+    readings,
+    tokens,
+)
 from .common import POLITE, TRAIL, F, clean_np, split_list, strip_punct
 
-FIND, NEED, EVENT = "find", "need", "event"
+
+class TargetKind(StrEnum):
+    """What a question's target is: a thing to find, a need things meet, or an event."""
+
+    FIND = "find"
+    NEED = "need"
+    EVENT = "event"
+
+
+FIND, NEED, EVENT = TargetKind.FIND, TargetKind.NEED, TargetKind.EVENT
 _I = r"(?:i|we|one|you)"
 _OBJ_VERBS = (
     r"find|locate|see|spot|get\s+hold\s+of|look\s+for|search\s+for|get\s+to|go\s+to\s+find|"
@@ -35,7 +57,7 @@ _SHOW = (
     r"bring\s+me\s+to|lead\s+me\s+to|get\s+me\s+to|direct\s+me\s+to|go\s+back\s+to|return\s+to|go\s+to|"
     r"navigate\s+to|drive\s+(?:me\s+)?to|remind\s+me\s+where"
 )
-_LEADS: list[tuple[str, re.Pattern[str]]] = [
+_LEADS: list[tuple[TargetKind, re.Pattern[str]]] = [
     (kind, re.compile("^" + p, F))
     for kind, p in (
         (EVENT, rf"where\s+(?:did|have|had)\s+{_I}\s+(?:first\s+|last\s+)?(?P<event>(?:{_EVENTS})\b.*)"),
@@ -161,7 +183,7 @@ class Target:
     or which it is ("in the building"), kept for retrieval; ``need`` the stated need, if any."""
 
     text: str
-    kind: str = FIND
+    kind: TargetKind = FIND
     need: str | None = None
     context: str = ""
 
@@ -184,7 +206,7 @@ def event_object(phrase: str) -> str | None:
     return m.group("object").strip()
 
 
-def _lead(s: str) -> tuple[str, re.Match[str]] | None:
+def _lead(s: str) -> tuple[TargetKind, re.Match[str]] | None:
     for kind, rule in _LEADS:
         m = rule.match(s)
         if m:
@@ -195,7 +217,7 @@ def _lead(s: str) -> tuple[str, re.Match[str]] | None:
 _WORD_START = re.compile(r"(?<![\w'])\w")
 
 
-def _leads(s: str) -> list[tuple[str, str]]:
+def _leads(s: str) -> list[tuple[TargetKind, str]]:
     """(kind, text from the lead on) for every place a lead starts, the sentence start first.
 
     Padding before the question is then skipped wherever it stands: "Sorry to bother you, but
@@ -263,6 +285,73 @@ def _target_at(s: str) -> Target | None:
     if not place or place.lower() in ("somewhere", "anywhere", "someplace", "place"):
         place = "place"
     return Target(f"{place} to {need}", NEED, need=need)
+
+
+#: heads that stand for the thing of their "of" phrase: "the location of the green locker"
+_OF_HEADS = frozenset(["location", "position", "whereabouts", "coordinates", "place", "spot", "way", "direction"])
+
+
+def _named_thing(text: str, head: str) -> tuple[str, str] | None:
+    """(text, head) of the thing a noun phrase names, or None when it names none: a person, a
+    time, a pronoun, a word of talk ("help", "clue"), a bare place word or colour; "location of X"
+    names X."""
+    if head in _OF_HEADS and " of " in text:
+        text = text.split(" of ", 1)[1]
+        head = text.split(" ")[-1].lower()
+    low = head.lower()
+    if low in _PLACE_WORDS and text.lower() != low:  # "Room 224", "the Gym Storage room": a named place
+        return text, low
+    if low in PEOPLE or low in TIME_WORDS or low in PRONOUNS or low in ABSTRACT or low in _PLACE_WORDS:
+        return None
+    if low in STOP_WORDS or colour(low) or not any(c.isalpha() for c in low):
+        return None
+    return text, low
+
+
+def structural_targets(q: str) -> list[str]:
+    """The things a question sentence names, from its structure alone, in order: its noun phrases
+    (verbs before their objects, words after a subject and its auxiliary are not nouns: "could you
+    *spot* the sofa", "do you *recall* a bin"), less those that name no thing (:func:`_named_thing`).
+    These are the candidate targets the memory then grounds (:mod:`metamemory.agent.grounding`)."""
+    text = strip_punct(POLITE.sub("", q))
+    low = text.lower()
+    out: list[str] = []
+    at = 0
+    for phrase in noun_phrases(text):
+        i = low.find(phrase.text.lower(), at)
+        before = tokens(low[:i])[-3:] if i >= 0 else []
+        at = i + len(phrase.text) if i >= 0 else at
+        # after a first thing, a phrase in a locative ("a harp anywhere in the library") says where
+        located = bool(out) and any(w in LOCATIVE for w in before[-2:]) and not set(before[-2:]) & WH_WORDS
+        named = _named_thing(phrase.text, phrase.head)
+        if named is not None and named[0] not in out and not located:
+            out.append(named[0])
+    return out
+
+
+def loose_colour(q: str, target_text: str) -> str | None:
+    """A colour the sentence gives its thing apart from the noun phrase, when the target has none:
+    after it ("the sofa, the grey one", "a chair that is red", "the bin in blue"). A colour counts
+    when no noun of its own follows it (it modifies no other thing); None if there is none or more
+    than one."""
+    if any(colour(w) for w in tokens(target_text)):
+        return None
+    toks = tokenize(strip_punct(q))
+    found = []
+    for i, tok in enumerate(toks):
+        name = colour(tok.low) if tok.kind == "word" else None
+        if name is None:
+            continue
+        nxt = toks[i + 1] if i + 1 < len(toks) else None
+        if nxt is None or nxt.kind == "punct" or nxt.low in STOP_WORDS or not readings(nxt.low) & {"NOUN", "PROPN"}:
+            found.append(name)
+    return found[0] if len(set(found)) == 1 else None
+
+
+def head_of(text: str) -> str:
+    """The head noun of a target's text ("green locker with a sticker" -> "locker")."""
+    phrase = noun_phrase(text)
+    return lemma(phrase.head if phrase is not None else text.split(" ")[-1])
 
 
 def object_list(q: str) -> list[str]:
