@@ -16,6 +16,9 @@ if TYPE_CHECKING:  # PIL is a core dependency, but keep import time low for the 
     from .camera import CameraModel
     from .trace import Trace
 
+#: the reason an answer gives, at its start, when it refuses: the memory never saw the thing asked about
+NOT_SEEN = "not seen"
+
 
 @dataclass(frozen=True)
 class Pose:
@@ -203,6 +206,13 @@ class Answer:
         """Whether the question got an answer of its kind."""
         return self.position is not None if self.kind == "position" else self.value is not None
 
+    @property
+    def refused(self) -> bool:
+        """Whether the answer is "I did not see that" (:data:`NOT_SEEN`): nothing in the memory
+        supports an answer. It is an answer, not an error: front ends exit 0 and show ``reasoning``
+        (which names the nearest miss)."""
+        return not self.answered and self.reason.startswith(NOT_SEEN)
+
     def answer_json(self) -> dict[str, Any] | None:
         """The answer in the shape of its kind: ``{x, y}`` for a position, the value's JSON otherwise."""
         if self.kind != "position":
@@ -220,6 +230,7 @@ class Answer:
             "localization": self._localization_json(),
             "sighting": self.sighting,
             "reason": self.reason or None,
+            "not_seen": self.refused,
             "reasoning": self.reasoning,
             "evidence": [vars(e) for e in self.evidence],
             "route": {

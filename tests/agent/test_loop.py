@@ -170,7 +170,8 @@ def test_first_call_forces_first_tool_and_offers_final_answer_schema():
         "items": {"type": "string"},
         "description": params["properties"]["evidence_ids"]["description"],
     }
-    assert set(params["required"]) == {"x", "y", "evidence_ids", "reasoning"}
+    assert set(params["required"]) == {"evidence_ids", "reasoning"}  # x, y or not_seen
+    assert params["properties"]["not_seen"]["type"] == "boolean"
     system, user = first["messages"]
     assert system["role"] == "system" and "ssr" in system["content"] and "final_answer" in system["content"]
     assert "{first_tool}" not in system["content"]
@@ -285,6 +286,27 @@ def test_malformed_replies_exhaust_retries_and_fail():
     errors = [json.loads(m["content"])["error"] for m in tool_messages(llm.calls[3])[1:]]
     assert "finite" in errors[0]
     assert "'y'" in errors[1] and "required" in errors[1]
+
+
+def test_final_answer_not_seen_is_an_answer_without_position_or_evidence():
+    llm = scripted([reply(call("ssr", query="harp")), reply(call(FINAL_ANSWER, not_seen=True, evidence_ids=[], reasoning="no harp"))])
+    result = run_agent("Where is the harp?", llm, fake_tools())
+    assert result.not_seen and result.position is None and result.reason == ""
+    assert not result.answered
+
+
+def test_final_answer_without_position_or_not_seen_is_sent_back():
+    llm = scripted(
+        [
+            reply(call("ssr", query="cup")),
+            reply(call(FINAL_ANSWER, "f1", evidence_ids=["m1"], reasoning="somewhere")),
+            reply(final(1.0, 2.0, ["m1"])),
+        ]
+    )
+    result = run_agent("Where is my cup?", llm, fake_tools())
+    assert result.position == (1.0, 2.0) and not result.not_seen
+    error = json.loads(tool_messages(llm.calls[2])[1]["content"])["error"]
+    assert "not_seen" in error and "'x' and 'y' required" in error
 
 
 def test_final_answer_x_as_string_is_rejected_not_parsed():

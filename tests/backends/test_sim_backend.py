@@ -174,6 +174,17 @@ def test_verify_error_rate(campus: Path) -> None:
     assert again == results
 
 
+@pytest.mark.parametrize("word", ["harp", "zyxwv", "spot", "Library piano", "the thing you mentioned"])
+def test_verify_says_no_to_a_thing_it_has_no_notion_of(campus: Path, word: str) -> None:
+    vlm = SimulatedVLM(verify_error=0.0, recordings=[campus])
+    lib = record("rec-000000", 0.0, 2.9, caption="A view of the Library reading room with a red chair.")
+    assert not vlm.verify(IMAGE, lib, word).present
+    # with its error rate, a slip is as rare for an unknown word as for a known one
+    slips = SimulatedVLM(verify_error=0.2, recordings=[campus])
+    yes = [slips.verify(IMAGE, record(f"rec-{i:06d}", 0.0, 2.9), word).present for i in range(400)]
+    assert sum(yes) / len(yes) == pytest.approx(0.2, abs=0.06)
+
+
 def test_object_listing_groups_and_pluralises() -> None:
     seen = [
         SeenObject("a", "atm", "grey", 1, 1),

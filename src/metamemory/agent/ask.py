@@ -17,12 +17,16 @@ from datetime import datetime
 from typing import TYPE_CHECKING, Any
 
 from ..errors import MetamemoryError
+from ..language.parse import ParsedQuestion, parse_question, question_kind
+from ..language.parse.kind import POSITION, question_sentence
+from ..language.timeref import mentions_time, parse_now
 from ..tools.context import ToolContext
 from ..tools.mi import mi_tool
 from ..tools.srr import srr_tool
 from ..tools.ssr import semantic_retrieval, ssr_tool
 from ..trace import Trace
 from ..types import (
+    NOT_SEEN,
     Answer,
     BinaryValue,
     DurationValue,
@@ -35,11 +39,8 @@ from ..types import (
 )
 from .final_answer import FinalValue
 from .localizing import landmark_finder, localize_answer
-from .parse import parse_question, question_kind
-from .parse.kind import POSITION, question_sentence
 from .planner import RulePlanner
 from .temporal import Clock, answer_kind, memory_span, question_window, resolve_clock
-from .timeref import mentions_time, parse_now
 
 if TYPE_CHECKING:
     from ..backends.base import LLM, VLM
@@ -114,16 +115,17 @@ def answer_question(
     relation = None
     standing = None
     parsed = None
+    question_parse = parse_question(asked)  # the one parse of the question: every step below reads it
     if llm is not None and planner != "rules":
         result = _run_agent(
             ctx, question, llm, vlm, tools, at, now, max_steps, max_model_calls,
-            validate_position=lambda x, y: _validate(ctx, x, y),
+            validate_position=lambda x, y: _validate(ctx, x, y), parsed=question_parse,
         )
         position, ids, reasoning, reason, trace = (
             result.position,
             result.evidence_ids,
             result.reasoning,
-            result.reason,
+            NOT_SEEN if result.not_seen else result.reason,
             result.trace,
         )
     else:
@@ -133,7 +135,7 @@ def answer_question(
         rules = RulePlanner(
             ctx, trace, at=at, tools=tools, track_change=tracking, recency=track_change, place_finder=finder
         )
-        plan = rules.run(asked)
+        plan = rules.run(question_parse)
         position, ids, reasoning, reason = plan.position, plan.evidence_ids, plan.reasoning, plan.reason
         landmarks = plan.landmarks
         runner_ids, relation, standing = plan.runners_up, plan.relation, plan.standing
@@ -144,7 +146,7 @@ def answer_question(
     if position is not None and localize and use_images:
         located = localize_answer(
             memory, vlm, question, position, records, use_depth=use_depth, trace=trace,
-            runners_up=_records(ctx, memory, runner_ids), relation=relation, parsed=parsed,
+            runners_up=_records(ctx, memory, runner_ids), relation=relation, parsed=parsed or question_parse,
         )
         if located.record_id and located.record_id not in {r.id for r in records[:1]}:
             # a runner-up's thing met the question's relation better: it is the evidence now
@@ -162,7 +164,7 @@ def answer_question(
     elif position is not None:
         answer.seen_from = (float(position[0]), float(position[1]), _yaw_at(records, position))
     if position is not None and answer.seen_from is not None:
-        start = route_start(ctx, question, at, landmarks)
+        start = route_start(ctx, parsed or question_parse, at, landmarks)
         if start is not None:
             goal = (answer.seen_from[0], answer.seen_from[1])
             route = memory.topomap().shortest_path((start.x, start.y), goal)
@@ -175,7 +177,7 @@ def answer_question(
 def _sighting(memory: MemoryDir, record: MemoryRecord, standing: Any, now: Any) -> dict[str, Any]:
     """When the answer's thing was seen, and whether it may have moved since: it may when a later
     visit superseded the sighting, or when a later visit happened and none looked at its place."""
-    from .timeref import iso, parse_now
+    from ..language.timeref import iso, parse_now
 
     zone = parse_now(now).tzinfo if now is not None else None
     status = standing.status if standing is not None else "unconfirmed"
@@ -209,7 +211,12 @@ def _run_agent(
     from .loop import run_agent
 
     makers = {"ssr": ssr_tool, "srr": srr_tool, "mi": mi_tool}
-    parts = (f"The asker is at ({at[0]:.2f}, {at[1]:.2f})." if at is not None else "", _time_context(ctx, question, now))
+    parsed = answer.pop("parsed", None)
+    parts = (
+        f"The asker is at ({at[0]:.2f}, {at[1]:.2f})." if at is not None else "",
+        _time_context(ctx, question, now),
+        _parse_context(parsed) if parsed is not None else "",
+    )
     return run_agent(
         question,
         llm,
@@ -220,6 +227,22 @@ def _run_agent(
         counted=[vlm] if vlm is not None else [],
         **answer,
     )
+
+
+def _parse_context(parsed: ParsedQuestion) -> str:
+    """The offline parse of the question, as a hint for the agent (it may read the question better)."""
+    named = {
+        "target": parsed.target,
+        "stated position": list(parsed.at) if parsed.at is not None else None,
+        "landmark": parsed.landmark,
+        "route": [parsed.start, parsed.end] if parsed.end else None,
+        "direction": parsed.direction,
+        "nearest": parsed.nearest or None,
+        "need": parsed.need,
+        "things seen together": parsed.things or None,
+    }
+    shown = "; ".join(f"{k}: {v}" for k, v in named.items() if v)
+    return f"An offline parse of the question reads: {shown}." if shown else ""
 
 
 def _agent_kind(
@@ -266,7 +289,7 @@ TIME_SLACK_S = 60.0
 
 def _check_times(ctx: ToolContext, value: FinalValue, clock: Clock) -> str | None:
     """None if every time of ``value`` lies within the memory's span and not after now."""
-    from .timeref import iso
+    from ..language.timeref import iso
 
     span = memory_span(ctx.memory)
     for name in ("time", "start", "end"):
@@ -285,7 +308,7 @@ def _check_times(ctx: ToolContext, value: FinalValue, clock: Clock) -> str | Non
 
 def _time_context(ctx: ToolContext, question: str, now: Any) -> str:
     """What the agent needs to use the tools' time bounds: the memory's span and the asker's now."""
-    from .timeref import iso
+    from ..language.timeref import iso
 
     span = memory_span(ctx.memory)
     if span is None:
@@ -387,18 +410,19 @@ def _yaw_at(records: list[MemoryRecord], position: tuple[float, float]) -> float
 
 def route_start(
     ctx: ToolContext,
-    question: str,
+    question: str | ParsedQuestion,
     at: tuple[float, float] | None,
     landmarks: dict[str, tuple[float, float]] | None = None,
 ) -> RouteStart | None:
-    """Where the route starts (see the module docs). ``landmarks`` are those a planner located;
-    without them (the LLM agent) a "from A to B" start is located here with SSR, as MI would.
+    """Where the route starts (see the module docs); ``question`` is its text or its parse.
+    ``landmarks`` are those a planner located; without them (the LLM agent) a "from A to B" start is
+    located here with SSR, as MI would.
 
     A start farther than the map's join distance from every stored position is moved to the
     nearest one, and the start says so.
     """
     memory = ctx.memory
-    parsed = parse_question(question)
+    parsed = parse_question(question) if isinstance(question, str) else question
     start: RouteStart | None = None
     if at is not None:
         start = RouteStart(float(at[0]), float(at[1]), "at")

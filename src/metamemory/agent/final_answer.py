@@ -6,7 +6,8 @@ they ask for, so the model never has to squeeze a time into a place:
 ========  ===================================================================================
 kind      arguments besides ``evidence_ids`` and ``reasoning``
 ========  ===================================================================================
-position  ``x``, ``y``: metres in the memory's frame
+position  ``x``, ``y``: metres in the memory's frame; or ``not_seen``: true when nothing
+          the tools returned shows the thing (an unsupported answer is refused, not guessed)
 time      ``time``: ISO 8601 (with its UTC offset) or unix seconds, as the tools show times
 duration  ``start``, ``end``: the same kind of times; the answer is the minutes between them
 binary    ``answer``: true or false
@@ -27,8 +28,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..clock import parse_time
+from ..language.parse.kind import BINARY, DURATION, KINDS, POSITION, TEXT, TIME
 from ..tools.base import Tool, ToolError
-from .parse.kind import BINARY, DURATION, KINDS, POSITION, TEXT, TIME
 
 FINAL_ANSWER = "final_answer"
 #: a free-text answer is clipped to this many characters
@@ -50,8 +51,13 @@ _FIELDS: dict[str, tuple[str, dict[str, Any], str]] = {
         {
             "x": {"type": "number", "description": "x coordinate in metres"},
             "y": {"type": "number", "description": "y coordinate in metres"},
+            "not_seen": {
+                "type": "boolean",
+                "description": "true when no memory the tools returned shows the thing asked about: the "
+                "answer is 'not seen' (give no x, y; cite the closest miss in evidence_ids if any)",
+            },
         },
-        "why here",
+        "why here, or what came closest when not seen",
     ),
     TIME: (
         "the time asked for: when the memory that answers it was recorded",
@@ -78,6 +84,10 @@ _FIELDS: dict[str, tuple[str, dict[str, Any], str]] = {
         "which memories show it",
     ),
 }
+
+
+#: arguments a final answer may leave out: a position answer is x, y or not_seen (:func:`read_position`)
+_OPTIONAL = frozenset(["x", "y", "not_seen"])
 
 
 @dataclass(frozen=True)
@@ -113,15 +123,20 @@ def final_answer_tool(kind: str = POSITION) -> Tool:
                 "evidence_ids": _EVIDENCE,
                 "reasoning": {"type": "string", "description": f"one or two sentences: {why}"},
             },
-            "required": [*fields, "evidence_ids", "reasoning"],
+            "required": [*(f for f in fields if f not in _OPTIONAL), "evidence_ids", "reasoning"],
             "additionalProperties": False,
         },
         fn=_not_callable,
     )
 
 
-def read_position(arguments: dict[str, Any]) -> tuple[float, float]:
-    """``x, y`` of a position answer, finite, or :class:`ToolError`."""
+def read_position(arguments: dict[str, Any]) -> tuple[float, float] | None:
+    """``x, y`` of a position answer, finite; None for a "not seen" answer; or :class:`ToolError`."""
+    if arguments.get("not_seen") is True:
+        return None
+    if "x" not in arguments or "y" not in arguments:
+        missing = " and ".join(repr(k) for k in ("x", "y") if k not in arguments)
+        raise ToolError(f"{FINAL_ANSWER}: {missing} required: give x and y, or not_seen: true when no memory shows the thing")
     x, y = float(arguments["x"]), float(arguments["y"])
     if not (math.isfinite(x) and math.isfinite(y)):
         raise ToolError(
@@ -149,8 +164,8 @@ def read_value(kind: str, arguments: dict[str, Any]) -> FinalValue:
 
 
 def needs_evidence(kind: str, arguments: dict[str, Any]) -> bool:
-    """Whether an answer must cite a memory: every one but a "no"."""
-    return not (kind == BINARY and arguments.get("answer") is False)
+    """Whether an answer must cite a memory: every one but a "no" and a "not seen"."""
+    return not (kind == BINARY and arguments.get("answer") is False) and arguments.get("not_seen") is not True
 
 
 def _unix(value: Any, name: str) -> float:

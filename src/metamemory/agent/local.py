@@ -22,7 +22,7 @@ import numpy as np
 from ..tools.results import Candidate
 
 if TYPE_CHECKING:
-    from .parse import ParsedQuestion
+    from ..language.parse import ParsedQuestion
     from .planner import PlanResult, RulePlanner
 
 #: radius (m) within which co-occurring things count as one place
@@ -53,12 +53,16 @@ def strength(evidence: Evidence, thing: int, centre: tuple[float, float]) -> flo
 
 
 def answer_local(planner: RulePlanner, q: ParsedQuestion) -> PlanResult:
-    from .planner import PlanResult
+    from ..types import NOT_SEEN
+    from .planner import PlanResult, not_seen_text
 
     things = q.things
     evidence: Evidence = []
     for i, thing in enumerate(things):
-        hits = [c for c in planner.ssr(thing) if c.verified]
+        found = planner.ssr(thing)
+        if planner.refuse and not planner.thing_supported(thing, found):  # "which room has a harp and ..."
+            return PlanResult(None, [c.id for c in found[:1]], not_seen_text(thing, found[0] if found else None), NOT_SEEN)
+        hits = [c for c in found if c.verified]
         evidence += _supported(planner, i, thing, hits)
     if not evidence:
         return PlanResult(None, reason=f"none of {things} was found in memory")

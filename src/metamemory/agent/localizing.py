@@ -23,12 +23,12 @@ from typing import TYPE_CHECKING, Any
 
 from ..backends.base import FrameView, GroundingRequest
 from ..errors import MetamemoryError
+from ..language.parse import parse_question
 from ..localize.estimate import Estimate
 from ..localize.fuse import localize
 from ..localize.observe import FrameObservation
 from ..tile_views import read_views
 from ..types import segment_id
-from .parse import parse_question
 
 if TYPE_CHECKING:
     from ..backends.base import VLM

@@ -26,6 +26,7 @@ from typing import Any
 
 from ..backends.base import LLM, Backend, ToolCall, clip
 from ..errors import MalformedReplyError, MetamemoryError
+from ..language.parse.kind import KINDS, POSITION
 from ..prompts import load_prompt
 from ..tools.base import Tool, ToolError
 from ..tools.schema import check_arguments
@@ -40,7 +41,6 @@ from .final_answer import (
     read_position,
     read_value,
 )
-from .parse.kind import KINDS, POSITION
 
 #: tool calls of one reply that are run; the rest are ignored and the model is told so
 MAX_TOOL_CALLS_PER_REPLY = 8
@@ -61,6 +61,8 @@ class AgentResult:
     reason: str
     trace: Trace
     value: FinalValue | None = None
+    #: the model answered "not seen": nothing the tools returned shows the thing
+    not_seen: bool = False
 
     @property
     def answered(self) -> bool:
@@ -202,7 +204,9 @@ def run_agent(
             trace.add("final", reply.content or "", records, call, feedback=feedback)
             budget.report(trace)
             trace.finish("answered")
-            return AgentResult(answer.position, answer.evidence_ids, answer.reasoning, "", trace, answer.value)
+            return AgentResult(
+                answer.position, answer.evidence_ids, answer.reasoning, "", trace, answer.value, answer.not_seen
+            )
         trace.add("model", reply.content or "", records, call, feedback=feedback)
         if rejected is not None and state.malformed(f"final_answer rejected: {rejected}") > max_malformed:
             return failed(state.give_up_reason(max_malformed))
@@ -357,6 +361,7 @@ class _Final:
     value: FinalValue | None
     evidence_ids: list[str]
     reasoning: str
+    not_seen: bool = False
 
 
 def _check_final(
@@ -393,7 +398,8 @@ def _check_final(
         message = validate_value(kind, value)
         if message:
             raise ToolError(f"{FINAL_ANSWER}: {kind} answer rejected: {message}")
-    return _Final(position, value, evidence_ids, str(arguments["reasoning"]))
+    not_seen = kind == POSITION and position is None
+    return _Final(position, value, evidence_ids, str(arguments["reasoning"]), not_seen)
 
 
 def _strings(value: Any) -> set[str]:

@@ -1,6 +1,6 @@
 """The offline planner (``--planner rules``): deterministic steps over the same SSR/SRR/MI tools.
 
-1. Parse the question into features (:mod:`metamemory.agent.parse`); correct misspelt words
+1. Parse the question into features (:mod:`metamemory.language.parse`); correct misspelt words
    against the memory's own vocabulary.
 2. Locate the landmarks it names (start, end, reference) with SSR.
 3. Gather candidates for the target: SSR for the target and for the things that meet a stated
@@ -23,7 +23,10 @@ from typing import Any
 
 from ..compass import unit_vector
 from ..language.chunk import noun_phrase
+from ..language.parse import ParsedQuestion, parse_question
+from ..language.parse.target import TargetKind, head_of
 from ..language.spelling import correct
+from ..tools.caption_match import near_words
 from ..tools.context import ToolContext, caption_stats
 from ..tools.mi import memory_integration
 from ..tools.results import Candidate, MiResult
@@ -31,9 +34,9 @@ from ..tools.srr import range_retrieval
 from ..tools.ssr import semantic_retrieval
 from ..topomap import bearing_deg
 from ..trace import Trace
+from ..types import NOT_SEEN
 from .change import Standing, asks_before, choose_standing
-from .parse import ParsedQuestion, parse_question
-from .scoring import CORROBORATING_MATCH, Scored, score, tier
+from .scoring import CORROBORATING_MATCH, Scored, score, support_terms, supported, tier
 
 #: the radius (m) within which SRR looks for a nearer one than the best found: the nearest verified
 #: candidate's distance, kept between these bounds
@@ -140,8 +143,11 @@ class RulePlanner:
         track_change: bool = True,
         recency: bool = True,
         place_finder: Callable[[str, tuple[str, ...]], tuple[float, float] | None] | None = None,
+        refuse: bool = True,
     ) -> None:
         self.ctx = ctx
+        #: answer "not seen" when nothing in the pool supports an answer (:func:`.scoring.supported`)
+        self.refuse = refuse
         self.trace = trace
         #: where a named landmark itself is, from the memories that show it (the thing localised in
         #: their frames: :func:`.localizing.landmark_finder`); None keeps the memories' centre
@@ -184,13 +190,19 @@ class RulePlanner:
         return self.fit(candidates, queries, expansions)[0]
 
     def fit(
-        self, candidates: list[Candidate], queries: list[str], expansions: list[str] | None = None
+        self,
+        candidates: list[Candidate],
+        queries: list[str],
+        expansions: list[str] | None = None,
+        *,
+        stored: bool = False,
     ) -> tuple[list[float], list[float]]:
         """(:meth:`relevance`, and the raw cosine of each candidate's best-matching caption piece to
-        the best of ``queries``: it orders candidates the capped relevance scores alike)."""
+        the best of ``queries``: it orders candidates the capped relevance scores alike). With
+        ``stored`` the stored captions are read, not a verifier's rewrite of them."""
         best = [0.0] * len(candidates)
         cosine = [0.0] * len(candidates)
-        texts = [c.text for c in candidates]
+        texts = [c.caption if stored else c.text for c in candidates]
         weighted = [(q, 1.0) for q in queries] + [(q, EXPANSION_CREDIT) for q in expansions or []]
         for query, credit in weighted:
             for i, m in enumerate(self.ctx.match(query, texts)):
@@ -295,10 +307,43 @@ class RulePlanner:
 
     # ---- answering ----------------------------------------------------------------------------
 
-    def run(self, question: str) -> PlanResult:
-        q = parse_question(question)
+    def ground(self, q: ParsedQuestion) -> ParsedQuestion:
+        """The target grounded in what the memory saw: when no caption uses the target's head noun,
+        nor a word of nearly its meaning (by the embedder, among the captions it retrieves), but
+        another thing the sentence names is one the captions speak about, that thing is the target
+        ("could you spot the sofa": "spot" is no thing the memory holds, "sofa" is)."""
+        if q.target_kind != TargetKind.FIND or not q.target or len(q.phrases) < 2:
+            return q
+        vocabulary = caption_stats(self.ctx.memory).vocabulary
+        if _grounded(q.target, vocabulary):
+            return q
+        other = next((p for p in q.phrases if p != q.target and _grounded(p, vocabulary)), None)
+        if other is None:
+            return q
+        # a word the captions never use may still mean one they do ("couch" where they say "sofa")
+        seen = [c.caption for c in self.lookup(q.target, k=5)]
+        if near_words(head_of(q.target), seen, self.ctx.memory.embedder):
+            return q
+        self.trace.note("note", f"grounded: {q.target!r} is no word of the memory's captions; {other!r} is")
+        return replace(q, target=other, query=other)
+
+    def thing_supported(self, thing: str, hits: list[Candidate]) -> bool:
+        """Does anything among ``hits`` support ``thing`` (:func:`.scoring.supported`)?"""
+        stored = self.fit(hits, [thing], stored=True)[0]
+        return supported(hits, stored, self.fit(hits, [thing])[0])
+
+    @staticmethod
+    def _judged(q: ParsedQuestion) -> bool:
+        """Can support decide this question: a thing, or a need some known things meet? (An event
+        is no thing to see; a need nothing in :mod:`metamemory.language.needs` meets is matched by
+        its words alone, too loosely to refuse on.)"""
+        return q.target_kind == TargetKind.FIND or (q.target_kind == TargetKind.NEED and bool(q.alternatives))
+
+    def run(self, question: str | ParsedQuestion) -> PlanResult:
+        """Answer a question: its text, or its parse (the caller's one parse of it)."""
+        q = parse_question(question) if isinstance(question, str) else question
         self.trace.note("note", f"parsed: {q.to_json()}")
-        q = self._correct(q)
+        q = self.ground(self._correct(q))
         if q.things:
             from .local import answer_local
 
@@ -339,13 +384,25 @@ class RulePlanner:
         if located:
             self.trace.note("note", "located: " + _dumps({role: p.to_json() for role, p in located.items()}))
         if not pool:
-            return PlanResult(None, evidence, reason=f"no memory matches {target!r}", landmarks=landmarks)
+            return PlanResult(None, evidence, not_seen_text(target, None), NOT_SEEN, landmarks=landmarks)
         asked = list(dict.fromkeys([target, q.query or target]))
         semantic, cosine = self.fit(pool, asked, q.alternatives[:MAX_ALTERNATIVES])
         spatial, confidence, map_choice = self._spatial(q, pool, semantic, origin, located)
         context = [math.dist(c.position, here) for c in pool] if here is not None else None
         ranked = score(pool, semantic, spatial, confidence, map_choice, context, cosine, recency=self.recency)
         self.trace.note("note", "scored: " + _dumps([s.to_json() for s in ranked[:TRACE_SCORED]]))
+        # support is read from the stored captions: a verifier's rewrite may repeat its own slip
+        # support is the thing's own (or what meets the need): "treadmill in the Gym" is not supported
+        # by captions of the Gym
+        wanted = [target], q.alternatives[:MAX_ALTERNATIVES]
+        stored, refined = self.fit(pool, *wanted, stored=True)[0], self.fit(pool, *wanted)[0]
+        judged = self._judged(q)
+        self.trace.note("note", "support: " + _dumps({**support_terms(pool, stored, refined), "judged": judged}))
+        if self.refuse and judged and not supported(pool, stored, refined):
+            miss = ranked[0]  # the nearest miss is shown as the evidence of the refusal
+            return PlanResult(
+                None, [miss.candidate.id, *evidence], not_seen_text(target, miss.candidate, miss.semantic), NOT_SEEN, landmarks=landmarks
+            )
         best, standing = ranked[0], None
         if self.track_change:
             best, standing = choose_standing(
@@ -540,6 +597,25 @@ def _explain(best: Scored, target: str) -> str:
     how = f"verified by {c.check.source}" if c.verified and c.check else "not verified"
     terms = ", ".join(f"{k} {v:.2f}" for k, v in best.penalties.items())
     return f"{target}: memory {c.id} ({how}, semantic {best.semantic:.2f}{', ' + terms if terms else ''})"
+
+
+def _grounded(text: str, vocabulary: Any) -> bool:
+    """Does some caption use the head noun of ``text`` (as itself, its singular or plural)?"""
+    head = head_of(text)
+    return any(form in vocabulary for form in (head, head + "s", head + "es"))
+
+
+def not_seen_text(target: str, nearest: Candidate | None, match: float = 0.0) -> str:
+    """What a refusal says: the thing was not seen, and the nearest miss (what the memory holds that
+    came closest, and where)."""
+    if nearest is None:
+        return f"I saw no {target}: no memory matches it"
+    caption = " ".join(nearest.caption.split())
+    caption = caption if len(caption) <= 80 else caption[:77] + "..."
+    return (
+        f"I saw no {target}; the closest thing I saw was {caption!r} at ({nearest.x:.1f}, {nearest.y:.1f}) "
+        f"(memory {nearest.id}, caption match {match:.2f})"
+    )
 
 
 def _dumps(value: Any) -> str:

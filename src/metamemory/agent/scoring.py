@@ -29,6 +29,13 @@ to the hundredth), then the latest sighting (what was seen last is what is there
 caption the store found more similar to the query, then the one nearer the asker (``context``). When nothing in the pool could be verified, semantic match leads: the spatial
   weights shrink to a quarter.
 
+An answer needs **support** (:func:`supports`): a stored caption in the pool that matches what was
+asked at least :func:`support_threshold` (one whose image a VLM looked at and found no such thing only
+when it matches at least :data:`REJECTED_MATCH`), or the VLM's description of an image it found the
+thing in, when a second look beside it found it too. A lone image yes that no caption backs is no
+support: a VLM slips now and then, and with a dozen candidates checked per question one slip is
+likely. Without support the planner answers "not seen" (:data:`metamemory.types.NOT_SEEN`).
+
 ``score(...)`` returns :class:`Scored` records (candidate, terms, total) that the planner puts in
 the trace as they are.
 """
@@ -67,6 +74,14 @@ MIN_SPREAD = {"distance": 25.0, "landmark": 25.0, "progress": 25.0, "detour": 15
 MAP_CHOICE_BONUS = 0.5
 #: spatial weights are multiplied by this when no candidate in the pool is verified
 UNVERIFIED_SPATIAL_FACTOR = 0.25
+#: a caption match this good supports an answer where a VLM looked at the pool's images (calibrated on
+#: the robustness suite's dev half, simulated perception: ``benchmarks/refusal.py``)
+SUPPORT_MATCH = 0.55
+#: where captions are the only evidence (no VLM, caption-only memories) real captions describe things
+#: in other words than the question: a lower bar (calibrated on the NaVQA dev sequences 0, 3, 4)
+CAPTION_SUPPORT_MATCH = 0.2
+#: a caption whose thing an image check did not find supports an answer only when it matches this well
+REJECTED_MATCH = 0.8
 
 
 @dataclass(frozen=True)
@@ -128,6 +143,53 @@ def tier(c: Candidate, semantic: float, named: Sequence[Candidate]) -> int:
         return 2
     near = any(n.recording == c.recording and math.dist(n.position, c.position) <= CORROBORATING_RADIUS for n in named)
     return 2 if near else 1
+
+
+def _image(c: Candidate, present: bool) -> bool:
+    return c.check is not None and c.check.source == "image" and c.check.present is present
+
+
+def supports(candidates: Sequence[Candidate], stored: Sequence[float], refined: Sequence[float]) -> list[float]:
+    """How much each candidate supports an answer (see the module docs): its stored caption's match
+    to what was asked (``stored``); a caption whose thing an image check did not find only when it
+    names the thing clearly (:data:`REJECTED_MATCH`: "fire hydrant" for a fire truck was looked at
+    and is not one); the VLM's own description of the image (``refined``) only when a second look
+    of the same visit, within :data:`CORROBORATING_RADIUS`, also found the thing: one image yes is
+    a slip as often as not, two side by side rarely."""
+    out = []
+    for i, c in enumerate(candidates):
+        if _image(c, False):
+            out.append(stored[i] if stored[i] >= REJECTED_MATCH else 0.0)
+            continue
+        value = stored[i]
+        if _image(c, True) and any(
+            j != i and _image(o, True) and o.recording == c.recording and math.dist(o.position, c.position) <= CORROBORATING_RADIUS
+            for j, o in enumerate(candidates)
+        ):
+            value = max(value, refined[i])
+        out.append(value)
+    return out
+
+
+def support_threshold(candidates: Sequence[Candidate]) -> float:
+    """:data:`SUPPORT_MATCH` when a VLM looked at an image in the pool, else :data:`CAPTION_SUPPORT_MATCH`."""
+    looked = any(c.check is not None and c.check.source == "image" for c in candidates)
+    return SUPPORT_MATCH if looked else CAPTION_SUPPORT_MATCH
+
+
+def supported(candidates: Sequence[Candidate], stored: Sequence[float], refined: Sequence[float]) -> bool:
+    """Does the pool support an answer: some candidate's support at least :func:`support_threshold`?"""
+    return max(supports(candidates, stored, refined), default=0.0) >= support_threshold(candidates)
+
+
+def support_terms(candidates: Sequence[Candidate], stored: Sequence[float], refined: Sequence[float]) -> dict[str, float]:
+    """What :func:`supported` decides on, for the trace and for calibrating :data:`SUPPORT_MATCH`: the
+    best stored-caption match, and the best support."""
+    return {
+        "caption_match": round(max(stored, default=0.0), 4),
+        "support": round(max(supports(candidates, stored, refined), default=0.0), 4),
+        "threshold": support_threshold(candidates),
+    }
 
 
 def _round(v: float) -> float | None:

@@ -34,15 +34,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..language.chunk import noun_phrase
+from ..language.parse import ParsedQuestion, parse_question, position_form
+from ..language.parse.kind import BINARY, DURATION, TEXT, TIME, question_sentence
+from ..language.parse.target import event_object
+from ..language.timeref import fit_zone, iso, parse_now, stated_times, time_reference
 from ..tools.results import Candidate
 from ..types import BinaryValue, DurationValue, MemoryRecord, TimeValue
 from .motion import answer_stop, asks_stop
-from .parse import ParsedQuestion, parse_question, position_form
-from .parse.kind import BINARY, DURATION, TEXT, TIME, question_sentence
-from .parse.target import event_object
 from .planner import MAX_ALTERNATIVES, RulePlanner
 from .scoring import score
-from .timeref import fit_zone, iso, parse_now, stated_times, time_reference
 
 if TYPE_CHECKING:
     from ..tools.context import MemoryView, ToolContext

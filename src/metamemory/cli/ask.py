@@ -38,7 +38,7 @@ def _xy(text: str) -> tuple[float, float]:
 
 def _now(text: str) -> Any:
     """``--now``: a zone-aware datetime (argparse names the flag in the error)."""
-    from ..agent.timeref import parse_now
+    from ..language.timeref import parse_now
 
     try:
         return parse_now(text)
@@ -213,7 +213,7 @@ def _ask_server(args: argparse.Namespace) -> int:
     check_backend_limits(timeout, 0)
     remote = RemoteMemory(args.server, client_token(args.token_file), timeout=timeout)
     result = remote.ask(args.question, at=args.at)
-    code = 0 if result.get("answer") is not None else 1
+    code = 0 if result.get("answer") is not None or result.get("not_seen") else 1
     if args.json:
         print(json.dumps(result, indent=2, default=float))
     else:
@@ -257,7 +257,7 @@ def _ask(args: argparse.Namespace) -> int:
         answer.cognitive_map.save(args.map)
     if args.json:
         print(json.dumps(answer.to_json(), indent=2, default=float))
-        return 0 if answer.answered else 1
+        return 0 if answer.answered or answer.refused else 1
     print(format_answer(answer))
     if args.map:
         print(
@@ -265,11 +265,13 @@ def _ask(args: argparse.Namespace) -> int:
             if answer.cognitive_map is not None
             else "map       (MI was not used: no map)"
         )
-    return 0 if answer.answered else 1
+    return 0 if answer.answered or answer.refused else 1
 
 
 def format_answer(answer: Any) -> str:
     """The answer as the terminal shows it; text from models is stripped of escape sequences."""
+    from ..types import NOT_SEEN
+
     totals = answer.trace.totals() if answer.trace is not None else {}
     safe = terminal_safe
     kind = getattr(answer, "kind", "position")
@@ -278,6 +280,8 @@ def format_answer(answer: Any) -> str:
         lines = [f"no answer: {safe(answer.reason)}" if value is None else f"answer    {value.describe()}"]
         if value is not None and answer.reasoning:
             lines.append(f"why       {safe(answer.reasoning)}")
+    elif answer.position is None and answer.reason.startswith(NOT_SEEN):  # an answer: "I did not see that"
+        lines = [f"not seen  {safe(answer.reasoning or answer.reason)}"]
     elif answer.position is None:
         lines = [f"no answer: {safe(answer.reason)}"]
     else:

@@ -48,7 +48,9 @@ ASK = """\
 Answer a natural-language location question about the recorded place, e.g. "Where is the nearest
 restroom?" or "Where is the vending machine on the route from the gym to the library?".
 
-Returns `answer` {x, y} (metres, map frame) or null with `reason` when nothing fits; `evidence`:
+Returns `answer` {x, y} (metres, map frame) or null with `reason`; `not_seen` true (reason "not
+seen") when the memory holds nothing that supports an answer, with the closest miss in
+`reasoning` (an answer: do not retry with the same question); `evidence`:
 the memories the answer rests on (id, caption, position); `route`: a walking route to the answer
 (`waypoints`, `length` in metres) whose `start.source` says where it starts: "at" (the x, y you
 gave), "question" (a position stated in the question), "landmark" (the start of a "from A to B"

@@ -93,7 +93,10 @@ class AskResult(_Open):
 
     question: str
     answer: Point | None = Field(description="the position found, or null with `reason`")
-    reason: str | None = Field(None, description="why there is no answer")
+    reason: str | None = Field(None, description='why there is no answer ("not seen": the memory never saw it)')
+    not_seen: bool = Field(
+        False, description="true when nothing in the memory supports an answer: an answer, not an error"
+    )
     reasoning: str = ""
     evidence: list[Evidence] = Field(default_factory=list, description="the memories the answer rests on")
     route: AnswerRoute = Field(

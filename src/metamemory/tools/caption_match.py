@@ -398,6 +398,15 @@ def _near_words(content: list[str], parsed: list[_Caption], embedder: Embedder) 
     return {w: {words[j] for j in np.flatnonzero(sims[i] >= WORD_SIM)} for i, w in enumerate(wanted)}
 
 
+def near_words(word: str, captions: Sequence[str], embedder: Embedder) -> set[str]:
+    """The words of ``captions`` (lemmas) that are ``word`` or nearly mean it (cosine >=
+    :data:`WORD_SIM`: "couch" for "sofa"); empty when none of them names it."""
+    parsed = [_parse_caption(c) for c in captions]
+    own = lemma(word)
+    found = {own} if any(own in cap.words for cap in parsed) else set()
+    return found | _near_words([own], parsed, embedder).get(own, set())
+
+
 def idf_table(captions: Sequence[str]) -> dict[str, float]:
     """Inverse document frequency of each content lemma over ``captions`` (smoothed, >= 0.1)."""
     n = len(captions)

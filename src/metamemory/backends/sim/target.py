@@ -90,6 +90,12 @@ class Target:
         return False
 
 
+#: words that may stand around a name in a request for it ("the sign that reads Room 423")
+_NAME_FRAME = frozenset(
+    ["sign", "signs", "signpost", "reads", "reading", "read", "says", "saying", "said", "labeled", "labelled", "label", "marked", "written", "text", "plate", "placard", "board", "door", "entrance", "called", "named", "room", "area", "place", "hall", "building"]
+)
+
+
 def names_in(target: str, texts: list[str], whole: bool = False) -> bool:
     """Does ``target`` ask for a named sign or place ("the Library", "the sign that reads Room 423")?
 
@@ -102,6 +108,6 @@ def names_in(target: str, texts: list[str], whole: bool = False) -> bool:
     wanted = {w for w in tokens(target) if w not in STOP and len(w) > 1}
     if not wanted:
         return False
-    if whole:
-        return any((name := set(tokens(t))) and name <= wanted for t in texts if t)
+    if whole:  # the name, and nothing but words that frame a name: "a piano in the Library" is no Library
+        return any((name := set(tokens(t))) and name <= wanted and wanted - name <= _NAME_FRAME for t in texts if t)
     return any(wanted <= set(tokens(t)) for t in texts)

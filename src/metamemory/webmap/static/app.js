@@ -155,6 +155,10 @@ function showAnswer(a) {
   if (a.answer) {
     text.textContent = "(" + a.answer.x.toFixed(1) + ", " + a.answer.y.toFixed(1) + ")";
     text.className = "";
+  } else if (a.not_seen) {
+    // an answer, not an error: the memory never saw the thing (reasoning names the closest miss)
+    text.textContent = "not seen";
+    text.className = "";
   } else {
     text.textContent = "no answer: " + (a.reason || "nothing matched");
     text.className = "error";

@@ -1,0 +1,156 @@
+"""Understanding a question nobody here wrote: one hand-made example per feature.
+
+The target comes from the sentence's structure (a verb before its object is no thing), a colour
+given after the thing is the thing's, the target is grounded in what the memory's captions say,
+the question is parsed once per ask, and a question about something the memory never saw is
+answered "not seen" with the nearest miss.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from metamemory.agent import ask as ask_module
+from metamemory.agent import localizing, planner
+from metamemory.agent.ask import answer_question
+from metamemory.agent.planner import RulePlanner
+from metamemory.backends.registry import resolve
+from metamemory.cli import main
+from metamemory.language.parse import parse_question
+from metamemory.language.parse.target import loose_colour, structural_targets
+from metamemory.tools.context import ToolContext
+from metamemory.trace import Trace
+from metamemory.types import NOT_SEEN
+
+
+@pytest.mark.parametrize(
+    "question,target",
+    [
+        ("Might you spot the sofa for me?", "sofa"),  # a verb before its object
+        ("Could you point out the bin, please?", "bin"),  # a verb, its particle, its object
+        ("Kindly fetch me the location of the green locker.", "green locker"),  # "location of X" names X
+        ("Do you recall seeing a blue backpack?", "blue backpack"),  # a verb after a subject
+        ("Guide me over to the bench, would you?", "bench"),  # a verb, its object pronoun, a preposition
+        ("I am hunting for a stapler, got a clue?", "stapler"),
+    ],
+)
+def test_a_word_of_the_request_never_becomes_the_target(question: str, target: str) -> None:
+    assert parse_question(question).target == target
+
+
+def test_structural_targets_leave_out_people_time_and_talk() -> None:
+    assert structural_targets("Could my friend and I find a bench in ten minutes, any idea?") == ["bench"]
+    assert structural_targets("Where is Room 224?") == ["Room 224"]  # a named place is a thing
+
+
+@pytest.mark.parametrize(
+    "question,target",
+    [
+        ("Where can one locate the sofa, the grey one?", "grey sofa"),  # an apposition
+        ("Where's the chair that is red?", "red chair"),  # a relative clause
+        ("Point out the bin in blue.", "blue bin"),  # "in blue"
+        ("Where is the red chair?", "red chair"),  # before the noun, as always
+    ],
+)
+def test_a_colour_attaches_to_its_noun_in_any_position(question: str, target: str) -> None:
+    assert parse_question(question).target == target
+
+
+def test_a_colour_of_another_thing_is_not_the_targets() -> None:
+    assert loose_colour("where is the chair by the blue bin", "chair") is None
+    assert loose_colour("the red or the blue one", "chair") is None  # two colours: which one?
+    q = parse_question("Is there a chair next to the blue bin?")
+    assert q.target == "chair" and q.landmark == "blue bin"
+
+
+def _ask(memory, question, **kw):
+    return answer_question(memory, question, vlm=resolve("vlm", "fake"), map_reader="rules", **kw)
+
+
+def test_a_thing_the_memory_never_saw_is_not_seen(hand_memory) -> None:
+    answer = _ask(hand_memory, "Where is the harp?")
+    assert answer.position is None and answer.refused and answer.reason == NOT_SEEN
+    assert answer.reasoning.startswith("I saw no harp; the closest thing I saw was")
+    assert answer.evidence  # the nearest miss
+    data = answer.to_json()
+    assert data["answer"] is None and data["reason"] == NOT_SEEN and data["not_seen"] is True
+    assert not answer.route
+
+
+def test_a_caption_that_clearly_matches_is_not_refused(hand_memory) -> None:
+    answer = _ask(hand_memory, "Could you point me at the microwave?")
+    assert answer.position == (42.0, 0.0) and not answer.refused
+
+
+def test_a_lone_image_yes_is_no_support(hand_memory) -> None:
+    """A VLM that slips once (yes to one image, its rewrite naming the harp) does not make a harp
+    seen; two looks side by side that both find it do."""
+    from metamemory.agent.scoring import supports
+    from metamemory.tools.results import Candidate, Check
+
+    def looked(i: int, x: float, present: bool) -> Candidate:
+        check = Check(present, "image", "vlm", refined_caption="a harp" if present else "a corridor")
+        return Candidate(f"m{i}", x, 0.0, 0.0, "a grey corridor", check=check, recording="r")
+
+    lone = [looked(0, 0.0, True), looked(1, 30.0, False)]
+    assert supports(lone, [0.1, 0.1], [1.0, 0.0]) == [0.1, 0.0]
+    pair = [looked(0, 0.0, True), looked(1, 2.0, True)]
+    assert supports(pair, [0.1, 0.1], [1.0, 1.0]) == [1.0, 1.0]
+    rejected = [looked(0, 0.0, False)]
+    assert supports(rejected, [0.7], [0.0]) == [0.0]  # looked at, not there: its caption misled
+
+    slip = resolve("vlm", "fake", present=lambda record, target: target == "harp" and record.x == 20.0)
+    answer = answer_question(hand_memory, "Where is the harp?", vlm=slip, map_reader="rules")
+    assert answer.refused
+
+
+def test_the_planner_can_be_told_not_to_refuse(hand_memory) -> None:
+    ctx = ToolContext(hand_memory, vlm=resolve("vlm", "fake"), map_reader="rules")
+    plan = RulePlanner(ctx, Trace("q"), refuse=False).run("Where is the harp?")
+    assert plan.position is not None
+
+
+def test_the_target_is_grounded_in_the_memory_vocabulary(hand_memory) -> None:
+    """Of the things a sentence names, the one the captions speak about is asked for."""
+    ctx = ToolContext(hand_memory, vlm=resolve("vlm", "fake"), map_reader="rules")
+    rules = RulePlanner(ctx, Trace("q"))
+    parsed = parse_question("Where is the gizmo microwave thing?")
+    from dataclasses import replace
+
+    asked = replace(parsed, target="gizmo", query="gizmo", phrases=["gizmo", "microwave"])
+    assert rules.ground(asked).target == "microwave"
+    kept = replace(parsed, target="refrigerator", query="refrigerator", phrases=["refrigerator", "microwave"])
+    assert rules.ground(kept).target == "refrigerator"  # the captions use it: it stays
+    unknown = replace(parsed, target="harp", query="harp", phrases=["harp", "lyre"])
+    assert rules.ground(unknown).target == "harp"  # nothing better: the memory will refuse it
+
+
+def test_a_position_question_is_parsed_once_per_ask(hand_memory, monkeypatch) -> None:
+    calls: list[str] = []
+    real = parse_question
+
+    def counting(text: str):
+        calls.append(text)
+        return real(text)
+
+    for module in (ask_module, planner, localizing):
+        monkeypatch.setattr(module, "parse_question", counting)
+    answer = _ask(hand_memory, "I am at 100, 50. Where is the nearest vending machine?")
+    assert answer.position is not None and answer.route_start.source == "question"
+    assert len(calls) == 1
+
+
+def test_cli_ask_exits_0_on_not_seen(tmp_path, capsys) -> None:
+    from recording_fixtures import write_corridor_captions
+
+    captions_file = write_corridor_captions(tmp_path / "captions.json")
+    mem = tmp_path / "mem"
+    assert main(["build", str(captions_file), "--memory", str(mem), "--embedder", "fake:hash-64"]) == 0
+    capsys.readouterr()
+    assert main(["ask", "Where is the harp?", "--memory", str(mem), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["answer"] is None and data["not_seen"] is True
+    assert main(["ask", "Where is the harp?", "--memory", str(mem)]) == 0
+    assert capsys.readouterr().out.startswith("not seen  I saw no harp")
