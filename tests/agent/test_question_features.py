@@ -154,3 +154,56 @@ def test_cli_ask_exits_0_on_not_seen(tmp_path, capsys) -> None:
     assert data["answer"] is None and data["not_seen"] is True
     assert main(["ask", "Where is the harp?", "--memory", str(mem)]) == 0
     assert capsys.readouterr().out.startswith("not seen  I saw no harp")
+
+
+def test_the_question_is_one_typed_value_with_spans() -> None:
+    from metamemory.language.parse import Kind
+    from metamemory.language.parse.question import Category, Intent
+
+    text = "I'm at 12, -4. Where is the nearest red chair next to the Library?"
+    q = parse_question(text)
+    assert q.kind is Kind.POSITION and q.intent is Intent.NEAR_LANDMARK and q.category is Category.GLOBAL
+    for name, words in (("target", "red chair"), ("landmark", "Library"), ("at", "12, -4")):
+        start, end = q.spans[name]
+        assert q.normalised[start:end] == words
+    with pytest.raises(AttributeError):
+        q.target = "sofa"  # type: ignore[misc]  # frozen: nothing downstream rewrites the parse
+    assert json.loads(json.dumps(q.to_json()))["intent"] == "near_landmark"
+
+
+@pytest.mark.parametrize(
+    "question,things",
+    [
+        ("Name the room that has a sofa, a locker and a desk.", ["sofa", "locker", "desk"]),
+        ("Tell me which room features a microwave, a fridge and a sink.", ["microwave", "fridge", "sink"]),
+        ("I need the spot with a red chair, a blue bin and a bookshelf.", ["red chair", "blue bin", "bookshelf"]),
+    ],
+)
+def test_a_place_with_several_things_is_asked_for_wherever_it_stands(question: str, things: list[str]) -> None:
+    q = parse_question(question)
+    assert q.intent == "which_place" and q.things == things
+
+
+def test_a_place_in_a_context_sentence_or_with_one_thing_is_no_place_question() -> None:
+    assert parse_question("I'm in the room with the sofa and the lamp. Where is the printer?").target == "printer"
+    assert parse_question("Where is the room with the printer?").things == []
+
+
+def test_an_event_in_a_relative_clause_is_an_event_and_a_placing_verb_names_its_thing() -> None:
+    q = parse_question("Can you go back to the position where you made the first turn")
+    assert q.target_kind == "event" and q.target == "made the first turn"  # never refused: no thing to see
+    assert parse_question("Take me back to the spot where I left my bag.").target == "bag"
+    assert parse_question("From where I am (x=5, y=7), what's the nearest printer?").target == "printer"
+
+
+def test_a_dash_ends_a_route_clause_and_a_participle_is_no_target() -> None:
+    q = parse_question("Heading from Room 221 over to the Basketball Court -- any trash bin I'd pass?")
+    assert (q.target, q.start, q.end) == ("trash bin", "Room 221", "Basketball Court")
+
+
+def test_a_place_named_by_what_it_is_for_is_a_need() -> None:
+    q = parse_question("Where's a charging spot around here?")
+    assert q.target_kind == "need" and q.need == "charging" and "charging station" in q.alternatives
+    assert parse_question("Where is a good spot?").need is None  # "good" is no need a thing meets
+    q = parse_question("Would there happen to be a printer somewhere around Room 246?")
+    assert (q.target, q.landmark) == ("printer", "Room 246")  # "there happen": a verb after a subject

@@ -21,11 +21,19 @@ def test_ask_replies_with_the_services_json(client, service):
     body = reply.json()
     assert body["answer"] == {"x": 10.0, "y": 0.0}
     assert list(body) == [
-        "question", "kind", "answer", "seen_from", "localization", "sighting", "reason", "reasoning", "evidence",
+        "question", "kind", "answer", "seen_from", "localization", "sighting", "reason", "not_seen", "reasoning", "evidence",
         "route", "trace",
     ]
     assert body["evidence"][0]["id"] == "main-000005"
     assert body["route"]["start"] == {"x": 0.0, "y": 0.0, "source": "at"}
+
+
+def test_a_thing_never_seen_is_answered_not_seen_not_an_error(client):
+    reply = client.post("/v1/ask", json={"question": "Where is the harp?"})
+    assert reply.status_code == 200, reply.text
+    body = reply.json()
+    assert body["answer"] is None and body["not_seen"] is True and body["reason"] == "not seen"
+    assert body["reasoning"].startswith("I saw no harp")
 
 
 def test_route_memories_status_and_healthz(client):

@@ -55,7 +55,7 @@ def test_ask_refuses_bad_questions_and_points(service):
 
 
 def test_route_gives_the_json_of_route_json(service, hand_memory):
-    from metamemory.cli.ask import route_json
+    from metamemory.replies import route_json
 
     got = service.route((0.0, 0.0), (100.0, 50.0))
     assert got == route_json(hand_memory.topomap().shortest_path((0.0, 0.0), (100.0, 50.0)))

@@ -20,6 +20,7 @@ from ..errors import MetamemoryError
 from ..language.parse import ParsedQuestion, parse_question, question_kind
 from ..language.parse.kind import POSITION, question_sentence
 from ..language.timeref import mentions_time, parse_now
+from ..replies import MAX_MODEL_CALLS
 from ..tools.context import ToolContext
 from ..tools.mi import mi_tool
 from ..tools.srr import srr_tool
@@ -49,8 +50,6 @@ if TYPE_CHECKING:
 #: an LLM's answer must lie within this distance (m) of a stored memory or a retrieved candidate
 MAX_OFF_MAP = 10.0
 PLANNERS = ("auto", "rules", "llm")
-#: model calls (agent LLM + the tools' VLM and LLM calls) one question may spend by default
-MAX_MODEL_CALLS = 100
 
 
 def answer_question(

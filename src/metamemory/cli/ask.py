@@ -15,12 +15,11 @@ from collections.abc import Callable
 from typing import Any
 
 from ..errors import MetamemoryError
+from ..replies import MAX_MODEL_CALLS, failure_json, no_route_message, route_json
 from .common import add_backend_flags, backend_settings, check_backend_limits, log, positive_int
 from .terminal import terminal_safe
 
 #: model calls (agent LLM + the tools' VLM/LLM) one question may spend, unless --max-model-calls
-#: (the same as ``metamemory.agent.ask.MAX_MODEL_CALLS``, which this module does not import: --help stays light)
-DEFAULT_MAX_MODEL_CALLS = 100
 
 
 def _xy(text: str) -> tuple[float, float]:
@@ -95,10 +94,10 @@ def add_ask(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--max-model-calls",
         type=positive_int,
-        default=DEFAULT_MAX_MODEL_CALLS,
+        default=MAX_MODEL_CALLS,
         metavar="N",
         help="LLM agent: most model calls (LLM and VLM, the tools' included) for the question "
-        f"(default {DEFAULT_MAX_MODEL_CALLS})",
+        f"(default {MAX_MODEL_CALLS})",
     )
     p.add_argument(
         "--no-depth",
@@ -172,14 +171,6 @@ def cmd_ask(args: argparse.Namespace) -> int:
         raise
 
 
-def failure_json(question: str, reason: str) -> dict[str, Any]:
-    """What ``ask --json`` prints when the question failed with an error: the answer's shape,
-    with no answer, no evidence, no route and no trace."""
-    from ..types import Answer
-
-    return Answer(question, None, reason=reason).to_json()
-
-
 #: ask flags that choose how a local memory is answered; with --server the server chose at its start
 _LOCAL_ONLY = {
     "memory": "--memory",
@@ -202,7 +193,7 @@ def _ask_server(args: argparse.Namespace) -> int:
     given = [flag for name, flag in _LOCAL_ONLY.items() if getattr(args, name, None) is not None]
     if getattr(args, "now", None) is not None:
         given.append("--now")
-    if args.planner != "auto" or args.max_steps != 8 or args.max_model_calls != DEFAULT_MAX_MODEL_CALLS:
+    if args.planner != "auto" or args.max_steps != 8 or args.max_model_calls != MAX_MODEL_CALLS:
         given.append("--planner/--max-steps/--max-model-calls")
     if given:
         raise MetamemoryError(
@@ -343,16 +334,3 @@ def cmd_route(args: argparse.Namespace) -> int:
         for x, y in route.waypoints:
             print(f"  {x:9.2f} {y:9.2f}")
     return 0
-
-
-def route_json(route: Any) -> dict[str, Any]:
-    """What ``route --json`` prints for a route (the server's ``GET /v1/route`` too)."""
-    return {"waypoints": [[float(x), float(y)] for x, y in route.waypoints], "length": float(route.length)}
-
-
-def no_route_message(start: tuple[float, float], goal: tuple[float, float]) -> str:
-    """Why there is no route between two points, and what to do."""
-    return (
-        f"no route from {start} to {goal}: they lie on parts of the map the recording never joined; "
-        "record a path between them or choose another goal"
-    )

@@ -181,7 +181,7 @@ def _starts(toks: list[Token], i: int) -> bool:
     return _premodifier(toks[i], toks[i + 1] if i + 1 < len(toks) else None) and not _verb_at(toks, i + 1)
 
 
-_SUBJECTS = frozenset(["i", "you", "we", "they", "he", "she", "it"])
+_SUBJECTS = frozenset(["i", "you", "we", "they", "he", "she", "it", "there"])
 #: words that may stand between a subject and its verb
 _SUBJECT_FILLERS = frozenset(["last", "first", "just", "ever", "recently", "already", "once", "also", "have", "had"])
 
@@ -244,6 +244,8 @@ def _verb_before_object(toks: list[Token], i: int) -> bool:
     tok = toks[i]
     if tok.kind != "word" or "VERB" not in readings(tok.low):
         return False
+    if i == 0 and tok.low.endswith("ing") and len(toks) > 1 and toks[1].low in PREPOSITIONS:
+        return True  # "Heading from the Gym to ...": a participle opening the sentence
     if i > 0 and toks[i - 1].kind in ("word", "number", "quote") and (
         toks[i - 1].low in DETERMINERS or _nominal(toks[i - 1])
     ):
@@ -251,6 +253,8 @@ def _verb_before_object(toks: list[Token], i: int) -> bool:
     j = i + 1
     while j < len(toks) and toks[j].low in _PARTICLES:
         j += 1
+    if j > i + 1 and j < len(toks) and toks[j].low in PREPOSITIONS:  # "go back to", "look over at"
+        return True
     if j < len(toks) and toks[j].low in _OBJECT_PRONOUNS:
         # "guide me to the exit", "show us where": after its object pronoun, a verb goes on
         j += 1

@@ -294,7 +294,7 @@ class MemoryService:
 
     def _answer(self, question: str, at: tuple[float, float] | None, want_map: bool = False) -> dict:
         from ..agent.ask import answer_question
-        from ..cli.ask import DEFAULT_MAX_MODEL_CALLS, failure_json
+        from ..replies import MAX_MODEL_CALLS, failure_json
 
         with self._state_lock:
             self._running += 1
@@ -305,7 +305,7 @@ class MemoryService:
                 llm=self.llm,
                 vlm=self.vlm,
                 at=at,
-                max_model_calls=DEFAULT_MAX_MODEL_CALLS,
+                max_model_calls=MAX_MODEL_CALLS,
             )
         except MetamemoryError as exc:
             reason = scrub(str(exc))
@@ -323,7 +323,7 @@ class MemoryService:
 
     def route(self, start: tuple[float, float], end: tuple[float, float]) -> dict:
         """The walkable route from ``start`` to ``end``: exactly the JSON ``metamemory route --json`` prints."""
-        from ..cli.ask import no_route_message, route_json
+        from ..replies import no_route_message, route_json
 
         a = queries.check_point(start, "from")
         b = queries.check_point(end, "to")

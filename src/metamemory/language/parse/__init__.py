@@ -7,12 +7,18 @@ regex pieces and text helpers), ``kind`` (which kind of answer is asked for).
 """
 
 from .common import split_list
-from .kind import KINDS, position_form, question_kind
+from .kind import KINDS, Kind, position_form, question_kind
 from .position import extract_position
-from .question import ParsedQuestion, QuestionError, parse_question
+from .question import Category, Intent, ParsedQuestion, Question, QuestionError, parse_question
+from .target import TargetKind
 
 __all__ = [
     "KINDS",
+    "Category",
+    "Intent",
+    "Kind",
+    "Question",
+    "TargetKind",
     "ParsedQuestion",
     "QuestionError",
     "extract_position",

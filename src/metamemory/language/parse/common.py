@@ -21,7 +21,7 @@ NEAR = (
 )
 # where a landmark name ends: punctuation, a new clause, another spatial marker, or "to <verb>"
 END = (
-    r"(?=\s*(?:[,;:?!]|\.(?!\d)|$)"
+    r"(?=\s*(?:[,;:?!\u2013\u2014]|--|\s-\s|\.(?!\d)|$)"
     r"|\s+(?:for(?!\s+(?:the\s+)?(?-i:[A-Z]))|so|because|while|where|which|that(?!\s+(?:reads?|says?|said)\b)|"
     r"who|when|if|then|please|or|but|"
     r"on\s+(?:my|our|the)\s+way|along\s+the\s+way|next\s+to|in\s+front\s+of|close\s+to|near|beside|behind)\b"

@@ -45,12 +45,6 @@ _HAS = (
     r"(?:has|have|had|contains?|containing|with|featuring|features|includes?|including|holds?|"
     r"(?:is\s+|are\s+)?equipped\s+with|where\s+(?:there\s+)?(?:is|are)|where\s+(?:i|you|we)\s+can\s+(?:see|find))"
 )
-_PLACE_LEAD = (
-    r"where\s+(?:is|are)(?:\s+there)?|where\s+(?:can|could|do|would|might|should)\s+(?:i|we|one)\s+"
-    r"(?:find|see|locate)|(?:help\s+me\s+)?find(?:\s+me)?|show\s+me|locate|take\s+me\s+to|is\s+there|are\s+there|"
-    r"i\s+am\s+looking\s+for|(?:can|could|would)\s+you\s+(?:please\s+)?(?:show\s+me|take\s+me\s+to|find)|"
-    r"(?:bring|lead|guide|get)\s+me\s+to|(?:i\s+)?(?:want|need|would\s+like)\s+to\s+(?:go\s+to|find|see)"
-)
 _PLACE_NP = rf"(?P<place>(?:[\w-]+\s+){{0,2}}?{_PLACE})"
 _WHICH_RULES = [
     re.compile(p, F)
@@ -59,10 +53,15 @@ _WHICH_RULES = [
         rf"^in\s+(?:which|what)\s+{_PLACE_NP}\s+(?:(?:can|could|would|will|might|do|did)\s+(?:i|we|you)\s+"
         rf"(?:find|see|spot)|is\s+there|are\s+there|are|is)\s+(?P<list>.+)$",
         rf"^(?:which|what)\s+{_PLACE_NP}\s+(?:is|are)\s+(?P<list>.+?)\s+in$",
-        rf"^(?:{_PLACE_LEAD})\s+(?:(?:a|an|the|any|some)\s+)?{_PLACE_NP}\s+"
-        rf"(?:(?:that|which|where)\s+)?{_HAS}\s+(?P<list>.+)$",
     )
 ]
+#: anywhere in an asking sentence: a place, a verb of having, and two or more things ("find me the
+#: spot with a red chair, a blue bin and a bookshelf", "tell me which room features A, B and C")
+_PLACE_HAS = re.compile(
+    rf"\b(?:(?:a|an|the|any|some|which|what|one)\s+)?(?P<place>(?:[\w-]+\s+)?{_PLACE})\s+"
+    rf"(?:(?:that|which|where)\s+)?{_HAS}\s+(?P<list>.+)$",
+    F,
+)
 #: words saying the listed things are in one place: "a bench, a lamp and a bin all together"
 TOGETHER = re.compile(
     r"\b(?:all\s+)?together\b|\bat\s+(?:the\s+)?same\s+(?:time|place|spot)\b|\bin\s+one\s+(?:place|room|spot|area)\b"
@@ -88,8 +87,11 @@ def where_am_i(text: str) -> list[str] | None:
     return [thing for piece in (seen or other) for thing in split_list(TOGETHER.sub("", piece))]
 
 
-def which_place(sentence: str) -> tuple[str, list[str]] | None:
-    """(place word, things) for "which room has A, B and C?"; None when it is not such a question."""
+def which_place(sentence: str, asking: bool = True) -> tuple[str, list[str]] | None:
+    """(place word, things) for "which room has A, B and C?"; None when it is not such a question.
+
+    A sentence that opens with "which room" may name one thing; elsewhere in an ``asking``
+    sentence (the one that asks, not context) a place with two or more things counts."""
     s = strip_punct(sentence)
     for rule in _WHICH_RULES:
         m = rule.match(s)
@@ -97,4 +99,9 @@ def which_place(sentence: str) -> tuple[str, list[str]] | None:
             things = split_list(TOGETHER.sub("", m.group("list")))
             if things:
                 return clean_np(m.group("place")), things
+    m = _PLACE_HAS.search(s) if asking else None
+    if m:
+        things = split_list(TOGETHER.sub("", m.group("list")))
+        if len(things) >= 2:
+            return clean_np(m.group("place")), things
     return None

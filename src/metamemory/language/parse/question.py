@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import asdict, dataclass, field
-from enum import StrEnum
+from enum import Enum, StrEnum
 from typing import Any
 
 from ...errors import MetamemoryError
@@ -32,6 +32,7 @@ from .local import TOGETHER, where_am_i, which_place
 from .position import extract_position
 from .target import (
     FIND,
+    PLACE_WORDS,
     NEED,
     Target,
     TargetKind,
@@ -119,7 +120,7 @@ class Question:
     spans: dict[str, Span] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
-        d = asdict(self)
+        d = {k: v.value if isinstance(v, Enum) else v for k, v in asdict(self).items()}
         d["at"] = list(self.at) if self.at is not None else None
         d["spans"] = {k: list(v) for k, v in self.spans.items()}
         return d
@@ -129,11 +130,21 @@ class Question:
 ParsedQuestion = Question
 
 
+def _place_need(found: Target) -> str | None:
+    """The need a bare place word's modifiers name ("charging spot" -> "charging", "a place for
+    coffee"), when some known thing meets it; None otherwise."""
+    words = found.text.split(" ")
+    if found.kind != FIND or len(words) < 2 or words[-1].lower() not in PLACE_WORDS:
+        return None
+    modifier = " ".join(w for w in words[:-1] if w.lower() not in ("for", "to"))
+    return modifier if things_for(modifier) else None
+
+
 def _number_span(norm: str, at: tuple[float, float] | None) -> Span | None:
     """Where the stated position's numbers stand: from its x to its y, as written."""
     if at is None:
         return None
-    numbers = [(m.start(), m.end(), float(m.group())) for m in re.finditer(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)", norm)]
+    numbers = [(m.start(), m.end(), float(m.group())) for m in re.finditer(r"[-+]?(?:\d+(?:\.\d+)?|\.\d+)", norm)]
     for (s0, _, x), (_, e1, y) in zip(numbers, numbers[1:], strict=False):
         if x == at[0] and y == at[1]:
             return (s0, e1)
@@ -215,8 +226,8 @@ def parse_question(text: str) -> Question:
             "local", "where_am_i", "place with " + join(seen) if seen else "current place", things=seen
         )
     parts = sentences(work) or [work]
-    for s in reversed(parts):
-        place = which_place(s)
+    for i, s in reversed(list(enumerate(parts))):
+        place = which_place(s, asking=i == pick_question(parts))
         if place:
             confidence["things"] = 1.0
             return result("local", "which_place", f"{place[0]} with {join(place[1])}", things=place[1])
@@ -251,6 +262,9 @@ def parse_question(text: str) -> Question:
             first = singular(named[0]) if one_of else named[0]
             found, others, referred = Target(first), [] if _specific(named[0]) else named[1:3], True
     candidates = structural_targets(q)
+    if not candidates:  # the clauses took every thing named: those the whole sentence names but as places
+        places = {x.lower() for x in (start, end, sp.landmark, sp.start) if x}
+        candidates = [c for c in structural_targets(parts[qi]) if c.lower() not in places]
     if found is not None and found.kind == FIND and candidates and head_of(found.text) not in map(head_of, candidates):
         # the lead's reading named a word the sentence's structure does not take for a thing (a
         # verb of asking, a word of talk): the first thing the structure names is asked for
@@ -289,6 +303,9 @@ def parse_question(text: str) -> Question:
             confidence[name] = 1.0
     intent = _intent(on_route, sp)
     need = found.need if found.kind == NEED else None
+    modifier = _place_need(found)
+    if need is None and modifier is not None:  # "a charging spot": a place named by what it is for
+        found, need = Target(found.text, NEED, need=modifier, context=found.context), modifier
     query = f"{found.text} {found.context}".strip()
     return result(
         "basic" if intent == "find" else "global",

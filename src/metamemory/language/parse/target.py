@@ -61,6 +61,9 @@ _LEADS: list[tuple[TargetKind, re.Pattern[str]]] = [
     (kind, re.compile("^" + p, F))
     for kind, p in (
         (EVENT, rf"where\s+(?:did|have|had)\s+{_I}\s+(?:first\s+|last\s+)?(?P<event>(?:{_EVENTS})\b.*)"),
+        # "the position where you made the first turn": an event in a relative clause ("where I left
+        # my keys" is where they were put: a placing verb, below)
+        (EVENT, rf"where\s+{_I}\s+(?:first\s+|last\s+)?(?P<event>(?!leave|left)(?:{_EVENTS})\b.*)"),
         (FIND, rf"where\s+(?:can|could|would|might|should|shall|do|may|will)\s+{_I}\s+(?:{_OBJ_VERBS})\s+"),
         (FIND, rf"where\s+{_I}\s+(?:can|could|might|may|will)\s+(?:{_OBJ_VERBS})\s+"),  # "where I can find"
         (FIND, rf"where\s+{_I}\s+(?:last\s+|first\s+|just\s+)?(?:{_PLACING})\s+"),  # "where you saw"
@@ -173,8 +176,8 @@ _FALLBACK_WORDS = re.compile(
 )
 
 
-_PLACE_WORDS = frozenset(["place", "spot", "somewhere", "anywhere", "area", "room", "space", "someplace"])
-_PLACES = "|".join(sorted(_PLACE_WORDS))
+PLACE_WORDS = frozenset(["place", "spot", "somewhere", "anywhere", "area", "room", "space", "someplace"])
+_PLACES = "|".join(sorted(PLACE_WORDS))
 
 
 @dataclass(frozen=True)
@@ -262,7 +265,7 @@ def _target_at(s: str) -> Target | None:
         if phrase is None:
             return None
         infinitive = re.match(rf"^(?:(?:a|an|the|some)\s+)?(?:[\w-]+\s+)?(?:{_PLACES})\s+to\s+(?P<need>.+)", rest, F)
-        if infinitive and phrase.text.split(" ")[-1].lower() in _PLACE_WORDS:  # "a good place to sit"
+        if infinitive and phrase.text.split(" ")[-1].lower() in PLACE_WORDS:  # "a good place to sit"
             need = _NEED_TAIL.sub("", clean_np(_POSSESSIVE.sub("", infinitive.group("need"))))
             return Target(f"place to {need}", NEED, need=need) if need else None
         items = split_list(rest)
@@ -299,9 +302,11 @@ def _named_thing(text: str, head: str) -> tuple[str, str] | None:
         text = text.split(" of ", 1)[1]
         head = text.split(" ")[-1].lower()
     low = head.lower()
-    if low in _PLACE_WORDS and text.lower() != low:  # "Room 224", "the Gym Storage room": a named place
+    if low in _OF_HEADS and low not in PLACE_WORDS:  # "my position", "the location": where, not what
+        return None
+    if low in PLACE_WORDS and text.lower() != low:  # "Room 224", "the Gym Storage room": a named place
         return text, low
-    if low in PEOPLE or low in TIME_WORDS or low in PRONOUNS or low in ABSTRACT or low in _PLACE_WORDS:
+    if low in PEOPLE or low in TIME_WORDS or low in PRONOUNS or low in ABSTRACT or low in PLACE_WORDS:
         return None
     if low in STOP_WORDS or colour(low) or not any(c.isalpha() for c in low):
         return None
@@ -393,7 +398,7 @@ def vague(found: Target | None) -> bool:
         return True
     words = [w for w in tokens(found.text) if w not in STOP_WORDS]
     return found.kind == FIND and (
-        not words or all(w in PRONOUNS or w in _PLACE_WORDS or w in ABSTRACT for w in words)
+        not words or all(w in PRONOUNS or w in PLACE_WORDS or w in ABSTRACT or w in _OF_HEADS for w in words)
     )
 
 
@@ -409,7 +414,7 @@ def antecedents(context: list[str]) -> list[str]:
                 continue  # a predicate ("my phone is almost dead"), not a thing
             words = tokens(phrase.text)
             head = phrase.head.lower()
-            if not words or head in PEOPLE or head in TIME_WORDS or head in _PLACE_WORDS or head in PRONOUNS:
+            if not words or head in PEOPLE or head in TIME_WORDS or head in PLACE_WORDS or head in PRONOUNS:
                 continue
             if all(w in STOP_WORDS or not w.isalpha() for w in words):
                 continue  # no word that names a thing ("2023-01-16 10", "the one")
