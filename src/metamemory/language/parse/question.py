@@ -32,8 +32,8 @@ from .local import TOGETHER, where_am_i, which_place
 from .position import extract_position
 from .target import (
     FIND,
-    PLACE_WORDS,
     NEED,
+    PLACE_WORDS,
     Target,
     TargetKind,
     antecedents,
