@@ -268,10 +268,18 @@ def _opens_object(tok: Token) -> bool:
 
 
 def _verb_at(toks: list[Token], i: int) -> bool:
-    """Is token ``i`` a verb before its object, or the particle of one ("point *out* the bin")?"""
+    """Is token ``i`` a verb before its object, or the particle of a verb ("point *out* the bin",
+    "wash *up*", "warm them *up*")?"""
     if _verb_before_object(toks, i):
         return True
-    return toks[i].low in _PARTICLES and i > 0 and _verb_before_object(toks, i - 1)
+    if toks[i].low not in _PARTICLES or i == 0:
+        return False
+    prev = toks[i - 1]
+    if prev.low in _OBJECT_PRONOUNS or prev.low in ("it", "them"):
+        prev = toks[i - 2] if i > 1 else prev
+    return _verb_before_object(toks, i - 1) or (
+        prev.kind == "word" and "VERB" in readings(prev.low) and (i + 1 >= len(toks) or toks[i + 1].kind == "punct")
+    )
 
 
 def _phrase_at(toks: list[Token], i: int) -> tuple[Phrase, int] | None:

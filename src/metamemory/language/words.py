@@ -34,7 +34,7 @@ AUXILIARIES = wordset("""is are was were be been being am do does did done can c
     must have has had cannot""")
 PREPOSITIONS = wordset("""of with in on at near by from to for into onto inside outside behind beside besides between
     under over above below beneath across along around through toward towards against among past
-    within without opposite next via""")
+    within without opposite next via out""")
 CONJUNCTIONS = wordset("and or but so because if while when whereas although though than as")
 WH_WORDS = wordset("where what which who whom whose how why when")
 #: words that pad a request without naming anything: politeness, time, hedges, place adverbs
@@ -98,6 +98,9 @@ _CONTRACTIONS = [
         (r"\bi'm\b", "I am"),
         (r"\b(i|we|you|they)'ve\b", r"\1 have"),
         (r"\b(i|we|you|they|he|she)'d\b", r"\1 would"),
+        (r"\b(where|what|who|how|when|why)'d\b", r"\1 did"),
+        # "Room 643's nearest extinguisher", "the Library's bench": a name's possessive is the name
+        (r"\b((?-i:[A-Z])\w*|\d+)'s\b(?=\s+(?!(?:a|an|the|not|no|very|so|just)\b)\w)", r"\1"),
         (r"\b(i|we|you|they|he|she|it)'ll\b", r"\1 will"),
         (r"\bcan't\b", "cannot"),
         (r"\bwon't\b", "will not"),

@@ -36,6 +36,10 @@ _ROUTE_RULES = [
         rf"(?:on\s+my\s+way|heading|walking|going|headed)\s+(?:back\s+)?(?:over\s+)?(?:to|towards?)\s+"
         rf"{_NAMED}(?P<end>{LM}){END}",
         rf"\bfrom\s+(?P<start>{LM})\s+to\s+(?P<end>{LM}){END}",
+        # "on the way over to Room 243 from the West Walk": after a word of going, "to B from A"
+        rf"\b(?:way|route|path|walk|trip|journey|heading|going|walking|headed)\b(?!\s+(?:me|us)\b)[^,;?!]*?"
+        rf"\bto\s+(?!(?:the\s+)?(?:nearest|closest)\b){_NAMED}"
+        rf"(?P<end>{LM})\s+from\s+(?P<start>{LM}){END}",
     )
 ]
 _ON_THE_WAY = re.compile(r"\b(?:on|along)\s+(?:the|my|our)\s+(?:way|route)\b", F)

@@ -24,7 +24,7 @@ _SEEN_RULES = [
         r"^(?:(?:if|when|since|because)\s+)?there\s+(?:is|are)\s+(?P<list>.+)$",
         r"^(?:(?:if|when|since)\s+)?(?:i\s+am|we\s+are)\s+(?:standing\s+|sitting\s+)?"
         r"(?:surrounded\s+by|next\s+to|near|beside|in\s+front\s+of|facing|looking\s+at)\s+(?P<list>.+)$",
-        r"^(?:around|near|in\s+front\s+of|next\s+to|beside)\s+(?:me|us)\s*,?\s*"
+        r"^(?:(?:right|just|directly|straight)\s+)?(?:around|near|in\s+front\s+of|next\s+to|beside)\s+(?:me|us)\s*,?\s*"
         r"(?:there\s+(?:is|are)|i\s+(?:can\s+)?see)?\s*(?P<list>.+)$",
         r"^[^:]*:\s*(?P<list>.+)$",
         r"^(?P<list>.+?)\s+(?:is|are)\s+(?:all\s+)?"
@@ -42,7 +42,7 @@ _PLACE = (
     r"section|part|region|building|floor|venue|site)s?"
 )
 _HAS = (
-    r"(?:has|have|had|contains?|containing|with|featuring|features|includes?|including|holds?|"
+    r"(?:(?:is\s+|has\s+)?got|has|have|had|contains?|containing|with|featuring|features|includes?|including|holds?|"
     r"(?:is\s+|are\s+)?equipped\s+with|where\s+(?:there\s+)?(?:is|are)|where\s+(?:i|you|we)\s+can\s+(?:see|find))"
 )
 _PLACE_NP = rf"(?P<place>(?:[\w-]+\s+){{0,2}}?{_PLACE})"

@@ -37,6 +37,7 @@ from .target import (
     Target,
     TargetKind,
     antecedents,
+    demonstrated,
     fallback,
     has_lead,
     head_of,
@@ -128,6 +129,21 @@ class Question:
 
 #: the former name of :class:`Question`
 ParsedQuestion = Question
+
+
+_NAMED_PLACE = re.compile(
+    r"\b(?:in|at|inside|out\s+of|from)\s+(?:the\s+)?(?P<name>(?-i:[A-Z])[\w-]*(?:\s+(?:(?-i:[A-Z])[\w-]*|\d+))*)", re.IGNORECASE
+)
+
+
+def _context_place(context: list[str]) -> str | None:
+    """The named place a context sentence says the asker is at, in or came out of (a capitalised
+    name: "in Room 243", "out of the Gym"), for a nearest question that states no origin."""
+    for c in reversed(context):
+        m = _NAMED_PLACE.search(c)
+        if m is not None:
+            return m.group("name")
+    return None
 
 
 def _place_need(found: Target) -> str | None:
@@ -226,8 +242,11 @@ def parse_question(text: str) -> Question:
             "local", "where_am_i", "place with " + join(seen) if seen else "current place", things=seen
         )
     parts = sentences(work) or [work]
+    asked_at = pick_question(parts)
+    # "Looking for the room that's got A, B and C. Which one is that?": the question names nothing
+    vague_question = vague(target(parts[asked_at]))
     for i, s in reversed(list(enumerate(parts))):
-        place = which_place(s, asking=i == pick_question(parts))
+        place = which_place(s, asking=i == asked_at or vague_question)
         if place:
             confidence["things"] = 1.0
             return result("local", "which_place", f"{place[0]} with {join(place[1])}", things=place[1])
@@ -274,6 +293,7 @@ def parse_question(text: str) -> Question:
         if tint is not None:  # "the sofa, the grey one": the colour is the sofa's
             found = Target(f"{tint} {found.text}", FIND, context=found.context)
     if found is not None:
+        found = demonstrated(q, found, context)
         found = resolve(found, context)
         confidence["target"] = 1.0 if not others else 0.7
         place = place_of(found.context)
@@ -293,6 +313,8 @@ def parse_question(text: str) -> Question:
     if sp.nearest:
         confidence["nearest"] = sp.nearest
     start = start or sp.start
+    if sp.nearest and not (start or sp.landmark) and at is None:
+        start = _context_place(context)  # "Just got out of a meeting in Room 243. Which ... is closest?"
     for name, value in (
         ("start", start),
         ("end", end),

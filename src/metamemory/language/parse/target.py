@@ -115,7 +115,8 @@ _LEADS: list[tuple[TargetKind, re.Pattern[str]]] = [
         (NEED, rf"where\s+{_I}\s+(?:can|could|might|may)\s+(?P<need>.+)"),  # "where I can call the police"
         (
             NEED,
-            r"(?:is\s+there\s+)?(?P<place>somewhere|anywhere|someplace|a\s+place|a\s+spot)\s+(?:where\s+)?"
+            r"(?:is\s+there\s+)?(?P<place>somewhere|anywhere|someplace|a\s+place|a\s+spot)\s+"
+            r"(?:(?:around|near|close\s+to)\s+(?:here|me|us|by)\s+|nearby\s+|close\s+by\s+|here\s+)?(?:where\s+)?"
             r"(?:i|we)\s+(?:can|could|might|may)\s+(?P<need>.+)",
         ),
         (NEED, r"(?:i|we)\s+(?:need|want|would\s+like|have|wish)\s+to\s+(?P<need>.+)"),
@@ -359,6 +360,22 @@ def head_of(text: str) -> str:
     return lemma(phrase.head if phrase is not None else text.split(" ")[-1])
 
 
+_DEMONSTRATIVE = re.compile(r"\b(?:that|this|the\s+same|those|these)\s+(?P<head>[\w-]+)", F)
+
+
+def demonstrated(q: str, found: Target, context: list[str]) -> Target:
+    """"Where's *that* ball?" after "... by the purple ball.": the thing the context named, with its
+    attributes, when the question points back to it with a demonstrative."""
+    m = _DEMONSTRATIVE.search(q)
+    if m is None or found.kind != FIND or lemma(m.group("head")) != head_of(found.text):
+        return found
+    for c in reversed(context):
+        for phrase in noun_phrases(c):
+            if head_of(phrase.text) == head_of(found.text) and len(phrase.text) > len(found.text):
+                return Target(phrase.text, FIND, context=found.context)
+    return found
+
+
 def object_list(q: str) -> list[str]:
     """The things after a find lead ("a chair, a table and a lamp" -> three)."""
     s = strip_punct(POLITE.sub("", q)) + " "
@@ -415,6 +432,8 @@ def antecedents(context: list[str]) -> list[str]:
             words = tokens(phrase.text)
             head = phrase.head.lower()
             if not words or head in PEOPLE or head in TIME_WORDS or head in PLACE_WORDS or head in PRONOUNS:
+                continue
+            if colour(head):  # "the yellow one": a colour of a thing named beside it, no thing itself
                 continue
             if all(w in STOP_WORDS or not w.isalpha() for w in words):
                 continue  # no word that names a thing ("2023-01-16 10", "the one")
