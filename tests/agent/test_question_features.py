@@ -207,3 +207,8 @@ def test_a_place_named_by_what_it_is_for_is_a_need() -> None:
     assert parse_question("Where is a good spot?").need is None  # "good" is no need a thing meets
     q = parse_question("Would there happen to be a printer somewhere around Room 246?")
     assert (q.target, q.landmark) == ("printer", "Room 246")  # "there happen": a verb after a subject
+
+
+def test_a_thing_that_names_a_need_is_searched_with_what_serves_it() -> None:
+    assert parse_question("Where would I find a plaster?").alternatives == ["first aid kit"]
+    assert parse_question("Where is the locker?").alternatives == []  # a thing itself

@@ -83,8 +83,9 @@ def test_memories_on_one_server_keep_apart(milvus_server, tmp_path, kitchen, cap
     collections = {json.loads((m / META_FILE).read_text())["store_collection"] for m in (a, b)}
     assert len(collections) == 2
     assert (_inspect(a, capsys)["count"], _inspect(b, capsys)["count"]) == (30, 10)
-    assert _ask("Where is the red vending machine?", b, capsys)["answer"] == {"x": 506.0, "y": 0.0}
-    assert _ask("Where is the green vending machine?", a, capsys)["answer"]["x"] < 100.0
+    assert _ask("Where is the vending machine?", b, capsys)["answer"] == {"x": 506.0, "y": 0.0}
+    # a never saw b's green machine: "not seen", not an answer from the other collection
+    assert _ask("Where is the green vending machine?", a, capsys)["not_seen"] is True
 
     assert "10 segments added" in _build(lounge, b, milvus_server, capsys, "--rebuild")
     assert (_inspect(a, capsys)["count"], _inspect(b, capsys)["count"]) == (30, 10)

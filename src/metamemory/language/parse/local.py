@@ -58,7 +58,7 @@ _WHICH_RULES = [
 #: anywhere in an asking sentence: a place, a verb of having, and two or more things ("find me the
 #: spot with a red chair, a blue bin and a bookshelf", "tell me which room features A, B and C")
 _PLACE_HAS = re.compile(
-    rf"\b(?:(?:a|an|the|any|some|which|what|one)\s+)?(?P<place>(?:[\w-]+\s+)?{_PLACE})\s+"
+    rf"\b(?:(?P<det>a|an|the|any|some|which|what|one)\s+)?(?P<place>(?:[\w-]+\s+)?{_PLACE})\s+"
     rf"(?:(?:that|which|where)\s+)?{_HAS}\s+(?P<list>.+)$",
     F,
 )
@@ -102,6 +102,9 @@ def which_place(sentence: str, asking: bool = True) -> tuple[str, list[str]] | N
     m = _PLACE_HAS.search(s) if asking else None
     if m:
         things = split_list(TOGETHER.sub("", m.group("list")))
-        if len(things) >= 2:
+        # "an area with more than eight chairs" asks for some such place; "the room with the
+        # printer" names one room by one thing in it
+        indefinite = (m.group("det") or "").lower() in ("a", "an", "any", "some")
+        if len(things) >= 2 or (things and indefinite):
             return clean_np(m.group("place")), things
     return None

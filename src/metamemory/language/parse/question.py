@@ -146,6 +146,14 @@ def _context_place(context: list[str]) -> str | None:
     return None
 
 
+def _serving(text: str) -> list[str]:
+    """Things that serve what a thing's head noun names, when it names a need rather than a thing
+    a memory shows ("a plaster" -> first aid kit, "some cash" -> ATM); [] for a thing itself."""
+    head = text.split(" ")[-1].lower()
+    served = things_for(head)
+    return [] if any(head in t.lower().split() for t in served) else served
+
+
 def _place_need(found: Target) -> str | None:
     """The need a bare place word's modifiers name ("charging spot" -> "charging", "a place for
     coffee"), when some known thing meets it; None otherwise."""
@@ -339,7 +347,7 @@ def parse_question(text: str) -> Question:
         direction=sp.direction,
         nearest=bool(sp.nearest),
         need=need,
-        alternatives=(things_for(need) if need else []) + others,
+        alternatives=(things_for(need) if need else _serving(found.text)) + others,
         query=query,
         target_kind=TargetKind(found.kind),
         phrases=candidates,
