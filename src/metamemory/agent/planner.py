@@ -332,12 +332,19 @@ class RulePlanner:
         stored = self.fit(hits, [thing], stored=True)[0]
         return supported(hits, stored, self.fit(hits, [thing])[0])
 
+    def _supported_phrase(self, q: ParsedQuestion) -> str | None:
+        """The first other thing the question sentence names that the memory supports, if any."""
+        for phrase in q.phrases:
+            if phrase != q.target and self.thing_supported(phrase, self.ssr(phrase)):
+                return phrase
+        return None
+
     @staticmethod
     def _judged(q: ParsedQuestion) -> bool:
-        """Can support decide this question: a thing, or a need some known things meet? (An event
-        is no thing to see; a need nothing in :mod:`metamemory.language.needs` meets is matched by
-        its words alone, too loosely to refuse on.)"""
-        return q.target_kind == TargetKind.FIND or (q.target_kind == TargetKind.NEED and bool(q.alternatives))
+        """Can support decide this question: a thing asked for by name? (An event is no thing to see;
+        a need is matched through the things the needs table says meet it, too loosely to refuse on:
+        a need is answered with the best that meets it.)"""
+        return q.target_kind == TargetKind.FIND
 
     def run(self, question: str | ParsedQuestion) -> PlanResult:
         """Answer a question: its text, or its parse (the caller's one parse of it)."""
@@ -399,6 +406,10 @@ class RulePlanner:
         judged = self._judged(q)
         self.trace.note("note", "support: " + _dumps({**support_terms(pool, stored, refined), "judged": judged}))
         if self.refuse and judged and not supported(pool, stored, refined):
+            other = self._supported_phrase(q)
+            if other is not None:  # another thing the sentence names is one the memory saw
+                self.trace.note("note", f"grounded: nothing supports {target!r}; {other!r} is supported")
+                return self.answer(replace(q, target=other, query=other, phrases=[]))
             miss = ranked[0]  # the nearest miss is shown as the evidence of the refusal
             return PlanResult(
                 None, [miss.candidate.id, *evidence], not_seen_text(target, miss.candidate, miss.semantic), NOT_SEEN, landmarks=landmarks
