@@ -212,3 +212,17 @@ def test_a_place_named_by_what_it_is_for_is_a_need() -> None:
 def test_a_thing_that_names_a_need_is_searched_with_what_serves_it() -> None:
     assert parse_question("Where would I find a plaster?").alternatives == ["first aid kit"]
     assert parse_question("Where is the locker?").alternatives == []  # a thing itself
+
+
+def test_a_colour_the_memory_never_saw_is_not_answered_by_the_bare_thing(hand_memory) -> None:
+    answer = _ask(hand_memory, "Where did I see that refrigerator, the black one?")  # both are white
+    assert answer.refused, answer.reasoning
+
+
+def test_another_thing_the_sentence_names_is_asked_for_before_refusing(hand_memory) -> None:
+    ctx = ToolContext(hand_memory, vlm=resolve("vlm", "fake"), map_reader="rules")
+    from dataclasses import replace
+
+    q = parse_question("Where is the gizmo?")
+    plan = RulePlanner(ctx, Trace("q")).answer(replace(q, target="gizmo", query="gizmo", phrases=["gizmo", "microwave"]))
+    assert plan.position == (42.0, 0.0)

@@ -334,8 +334,9 @@ class RulePlanner:
 
     def _supported_phrase(self, q: ParsedQuestion) -> str | None:
         """The first other thing the question sentence names that the memory supports, if any."""
-        for phrase in q.phrases:
-            if phrase != q.target and self.thing_supported(phrase, self.ssr(phrase)):
+        own = head_of(q.target or "")
+        for phrase in q.phrases:  # another thing, not the same one with fewer words ("sofa" for "purple sofa")
+            if head_of(phrase) != own and self.thing_supported(phrase, self.ssr(phrase)):
                 return phrase
         return None
 
