@@ -226,3 +226,13 @@ def test_another_thing_the_sentence_names_is_asked_for_before_refusing(hand_memo
     q = parse_question("Where is the gizmo?")
     plan = RulePlanner(ctx, Trace("q")).answer(replace(q, target="gizmo", query="gizmo", phrases=["gizmo", "microwave"]))
     assert plan.position == (42.0, 0.0)
+
+
+def test_a_named_place_ends_where_its_name_does_and_more_route_and_place_shapes() -> None:
+    q = parse_question("I'm sitting in the EE Lounge with a pile of wrappers. Where's the closest trash bin?")
+    assert q.start == "EE Lounge" and q.nearest
+    assert parse_question("Where is the fire hydrant nearest Room 124?").landmark == "Room 124"
+    q = parse_question("I'm leaving the CS Pantry for the Library. Which trash bin is on the route?")
+    assert (q.start, q.end) == ("CS Pantry", "Library")
+    q = parse_question("In front of me there's a blue key and a potted plant. What room am I standing in?")
+    assert q.intent == "where_am_i" and q.things == ["blue key", "potted plant"]

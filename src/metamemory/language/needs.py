@@ -67,6 +67,7 @@ NEEDS: tuple[tuple[frozenset[str], tuple[str, ...]], ...] = tuple(
         ("restroom", "restroom"),
         ("wash hand", "restroom, sink"),
         ("wash", "restroom, sink"),
+        ("rinse", "restroom, sink"),
         ("pee", "restroom, toilet"),
         ("read", "library, bookshelf"),
         ("book", "bookshelf, library"),

@@ -36,6 +36,8 @@ _ROUTE_RULES = [
         rf"(?:on\s+my\s+way|heading|walking|going|headed)\s+(?:back\s+)?(?:over\s+)?(?:to|towards?)\s+"
         rf"{_NAMED}(?P<end>{LM}){END}",
         rf"\bfrom\s+(?P<start>{LM})\s+to\s+(?P<end>{LM}){END}",
+        # "I'm leaving the CS Pantry for the Library"
+        rf"\b(?:leaving|left|leave|heading\s+out\s+of)\s+{_NAMED}(?P<start>{LM})\s+for\s+{_NAMED}(?P<end>{LM}){END}",
         # "on the way over to Room 243 from the West Walk": after a word of going, "to B from A"
         rf"\b(?:way|route|path|walk|trip|journey|heading|going|walking|headed)\b(?!\s+(?:me|us)\b)[^,;?!]*?"
         rf"\bto\s+(?!(?:the\s+)?(?:nearest|closest)\b){_NAMED}"
@@ -78,7 +80,7 @@ _NEAR_RULES: list[tuple[str, re.Pattern[str]]] = [
         ),
     ),
     # "the table nearest the chess table"
-    ("landmark", re.compile(rf"\b(?P<keep>nearest|closest)\s+(?=the\s)(?P<landmark>{LM}){END}", F)),
+    ("landmark", re.compile(rf"\b(?P<keep>nearest|closest)\s+(?=the\s|(?-i:[A-Z][a-z]*\s+\d))(?P<landmark>{LM}){END}", F)),
     # "by" names a landmark only before a name ("by Room 121", "by the Library sign"), not "by the window"
     (
         "landmark",

@@ -91,6 +91,10 @@ def landmark(s: str | None) -> str | None:
     named = thing(s)
     if not named or SELF.match(named) or named.split(" ")[-1].lower() in TIME_WORDS:
         return None  # the speaker, or a time ("around for an hour")
+    # "the EE Lounge with my study group": a named place ends where its name does
+    name, sep, _ = named.partition(" with ")
+    if sep and name[:1].isupper() and all(w[:1].isupper() or w.isdigit() for w in name.split()):
+        return name
     return named
 
 

@@ -11,7 +11,7 @@ _WHERE_AM_I = re.compile(
     r"|where\s+(?:are\s+we|is\s+this(?:\s+place)?)"
     r"|(?:(?:can|could|would|will)\s+you\s+|do\s+you\s+|please\s+)?"
     r"(?:tell\s+me|know|figure\s+out|guess|find\s+out|work\s+out)\s+where\s+(?:i\s+am|we\s+are)"
-    r"|(?:what|which)\s+(?:place|room|area|location|spot|building)\s+(?:is\s+this|am\s+i\s+in|am\s+i\s+at)"
+    r"|(?:what|which)\s+(?:place|room|area|location|spot|building)\s+(?:is\s+this|am\s+i|are\s+we)"
     r"|which\s+(?:place|room|area|building|floor|spot)\s+(?:am\s+i|are\s+we)\s+(?:in|at))\b",
     F,
 )
