@@ -19,7 +19,7 @@ from metamemory.agent.planner import RulePlanner
 from metamemory.backends.registry import resolve
 from metamemory.cli import main
 from metamemory.language.parse import parse_question
-from metamemory.language.parse.target import loose_colour, structural_targets
+from metamemory.language.parse.structure import loose_colour, structural_targets
 from metamemory.tools.context import ToolContext
 from metamemory.trace import Trace
 from metamemory.types import NOT_SEEN
@@ -236,3 +236,8 @@ def test_a_named_place_ends_where_its_name_does_and_more_route_and_place_shapes(
     assert (q.start, q.end) == ("CS Pantry", "Library")
     q = parse_question("In front of me there's a blue key and a potted plant. What room am I standing in?")
     assert q.intent == "where_am_i" and q.things == ["blue key", "potted plant"]
+
+
+def test_the_agent_is_told_the_offline_parse() -> None:
+    summary = parse_question("I'm at 12, -4. Where is the nearest red chair?").summary()
+    assert "target: red chair" in summary and "stated position: [12.0, -4.0]" in summary and "nearest: True" in summary

@@ -214,7 +214,7 @@ def _run_agent(
     parts = (
         f"The asker is at ({at[0]:.2f}, {at[1]:.2f})." if at is not None else "",
         _time_context(ctx, question, now),
-        _parse_context(parsed) if parsed is not None else "",
+        parsed.summary() if parsed is not None else "",
     )
     return run_agent(
         question,
@@ -226,22 +226,6 @@ def _run_agent(
         counted=[vlm] if vlm is not None else [],
         **answer,
     )
-
-
-def _parse_context(parsed: ParsedQuestion) -> str:
-    """The offline parse of the question, as a hint for the agent (it may read the question better)."""
-    named = {
-        "target": parsed.target,
-        "stated position": list(parsed.at) if parsed.at is not None else None,
-        "landmark": parsed.landmark,
-        "route": [parsed.start, parsed.end] if parsed.end else None,
-        "direction": parsed.direction,
-        "nearest": parsed.nearest or None,
-        "need": parsed.need,
-        "things seen together": parsed.things or None,
-    }
-    shown = "; ".join(f"{k}: {v}" for k, v in named.items() if v)
-    return f"An offline parse of the question reads: {shown}." if shown else ""
 
 
 def _agent_kind(

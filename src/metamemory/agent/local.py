@@ -54,7 +54,8 @@ def strength(evidence: Evidence, thing: int, centre: tuple[float, float]) -> flo
 
 def answer_local(planner: RulePlanner, q: ParsedQuestion) -> PlanResult:
     from ..types import NOT_SEEN
-    from .planner import PlanResult, not_seen_text
+    from .planner import PlanResult
+    from .scoring import not_seen_text
 
     things = q.things
     evidence: Evidence = []

@@ -24,10 +24,7 @@ from typing import Any
 from ..compass import unit_vector
 from ..language.chunk import noun_phrase
 from ..language.parse import ParsedQuestion, parse_question
-from ..language.parse.target import TargetKind, head_of
-from ..language.spelling import correct
-from ..tools.caption_match import near_words
-from ..tools.context import ToolContext, caption_stats
+from ..tools.context import ToolContext
 from ..tools.mi import memory_integration
 from ..tools.results import Candidate, MiResult
 from ..tools.srr import range_retrieval
@@ -36,7 +33,9 @@ from ..topomap import bearing_deg
 from ..trace import Trace
 from ..types import NOT_SEEN
 from .change import Standing, asks_before, choose_standing
-from .scoring import CORROBORATING_MATCH, Scored, score, support_terms, supported, tier
+from .grounding import Grounding
+from .relations import Place, Relation, angle_outside, relation_of, straight, walk
+from .scoring import CORROBORATING_MATCH, Scored, not_seen_text, score, support_terms, supported, tier
 
 #: the radius (m) within which SRR looks for a nearer one than the best found: the nearest verified
 #: candidate's distance, kept between these bounds
@@ -56,32 +55,8 @@ EXPANSION_CREDIT = 0.9
 TRACE_SCORED = 10
 #: runners-up whose things localisation may weigh against the best's
 MAX_RUNNERS_UP = 2
-#: a thing outside a direction's cone counts this many metres farther per degree outside it
-DIRECTION_M_PER_DEGREE = 1.0
 #: a landmark the VLM localised more than this far (m) from the memories that show it is not moved
 MAX_LANDMARK_SHIFT_M = 15.0
-
-
-@dataclass(frozen=True)
-class Place:
-    """A located landmark: where it is (the centre of the verified memories that show it, near the
-    best one) and the memories that say so."""
-
-    name: str
-    x: float
-    y: float
-    ids: tuple[str, ...]
-
-    @property
-    def position(self) -> tuple[float, float]:
-        return (self.x, self.y)
-
-    @property
-    def id(self) -> str:
-        return self.ids[0]
-
-    def to_json(self) -> dict[str, Any]:
-        return {"name": self.name, "x": round(self.x, 3), "y": round(self.y, 3), "ids": list(self.ids)}
 
 
 @dataclass
@@ -101,36 +76,7 @@ class PlanResult:
     standing: Standing | None = None
 
 
-@dataclass(frozen=True)
-class Relation:
-    """The spatial relation a question ranks by, as straight lines between things: ``kind``
-    "nearest" (to ``origin``), "landmark" (distance to ``point``), "route" (detour from
-    ``origin`` to ``point``) or "direction" (``direction`` of ``origin``: the distance from it, plus
-    :data:`DIRECTION_M_PER_DEGREE` for each degree outside the 60-degree cone around the direction,
-    as the planner and MI's rule rank them)."""
-
-    kind: str
-    origin: tuple[float, float] | None = None
-    point: tuple[float, float] | None = None
-    direction: str | None = None
-
-    def value(self, p: tuple[float, float]) -> float:
-        """Smaller is better: the metres the relation measures for a thing at ``p``."""
-        if self.kind == "nearest" and self.origin is not None:
-            return math.dist(self.origin, p)
-        if self.kind == "landmark" and self.point is not None:
-            return math.dist(self.point, p)
-        if self.kind == "route" and self.origin is not None and self.point is not None:
-            return math.dist(self.origin, p) + math.dist(p, self.point) - math.dist(self.origin, self.point)
-        if self.kind == "direction" and self.origin is not None and self.direction:
-            if math.dist(self.origin, p) < 1e-9:
-                return 0.0
-            off = _angle(bearing_deg(p[0] - self.origin[0], p[1] - self.origin[1]), self.direction)
-            return math.dist(self.origin, p) + DIRECTION_M_PER_DEGREE * off
-        return 0.0
-
-
-class RulePlanner:
+class RulePlanner(Grounding):
     """Answers with rules; ``k`` memories per retrieval."""
 
     def __init__(
@@ -280,72 +226,7 @@ class RulePlanner:
             keep(self.srr(centre[0], centre[1], radius, probe))
         return list(found.values())
 
-    def _correct(self, q: ParsedQuestion) -> ParsedQuestion:
-        """The parse with misspelt words of its names corrected against the memory's vocabulary."""
-        vocabulary = caption_stats(self.ctx.memory).vocabulary
-        changes: dict[str, str] = {}
-
-        def fix(text: str | None) -> str | None:
-            if not text:
-                return text
-            fixed, changed = correct(text, vocabulary)
-            changes.update(changed)
-            return fixed
-
-        fixed = replace(
-            q,
-            target=fix(q.target),
-            query=fix(q.query) or "",
-            start=fix(q.start),
-            end=fix(q.end),
-            landmark=fix(q.landmark),
-            things=[fix(t) or t for t in q.things],
-        )
-        if changes:
-            self.trace.note("note", f"spelling: {changes}")
-        return fixed
-
     # ---- answering ----------------------------------------------------------------------------
-
-    def ground(self, q: ParsedQuestion) -> ParsedQuestion:
-        """The target grounded in what the memory saw: when no caption uses the target's head noun,
-        nor a word of nearly its meaning (by the embedder, among the captions it retrieves), but
-        another thing the sentence names is one the captions speak about, that thing is the target
-        ("could you spot the sofa": "spot" is no thing the memory holds, "sofa" is)."""
-        if q.target_kind != TargetKind.FIND or not q.target or len(q.phrases) < 2:
-            return q
-        vocabulary = caption_stats(self.ctx.memory).vocabulary
-        if _grounded(q.target, vocabulary):
-            return q
-        other = next((p for p in q.phrases if p != q.target and _grounded(p, vocabulary)), None)
-        if other is None:
-            return q
-        # a word the captions never use may still mean one they do ("couch" where they say "sofa")
-        seen = [c.caption for c in self.lookup(q.target, k=5)]
-        if near_words(head_of(q.target), seen, self.ctx.memory.embedder):
-            return q
-        self.trace.note("note", f"grounded: {q.target!r} is no word of the memory's captions; {other!r} is")
-        return replace(q, target=other, query=other)
-
-    def thing_supported(self, thing: str, hits: list[Candidate]) -> bool:
-        """Does anything among ``hits`` support ``thing`` (:func:`.scoring.supported`)?"""
-        stored = self.fit(hits, [thing], stored=True)[0]
-        return supported(hits, stored, self.fit(hits, [thing])[0])
-
-    def _supported_phrase(self, q: ParsedQuestion) -> str | None:
-        """The first other thing the question sentence names that the memory supports, if any."""
-        own = head_of(q.target or "")
-        for phrase in q.phrases:  # another thing, not the same one with fewer words ("sofa" for "purple sofa")
-            if head_of(phrase) != own and self.thing_supported(phrase, self.ssr(phrase)):
-                return phrase
-        return None
-
-    @staticmethod
-    def _judged(q: ParsedQuestion) -> bool:
-        """Can support decide this question: a thing asked for by name? (An event is no thing to see;
-        a need is matched through the things the needs table says meet it, too loosely to refuse on:
-        a need is answered with the best that meets it.)"""
-        return q.target_kind == TargetKind.FIND
 
     def run(self, question: str | ParsedQuestion) -> PlanResult:
         """Answer a question: its text, or its parse (the caller's one parse of it)."""
@@ -428,7 +309,7 @@ class RulePlanner:
             _explain(best, target),
             landmarks=landmarks,
             runners_up=runners_up,
-            relation=_relation(q, origin, located),
+            relation=relation_of(q, origin, located),
             standing=standing,
         )
 
@@ -465,9 +346,9 @@ class RulePlanner:
             elif w == "path":
                 values[w] = [f.get("distance_to_path", math.inf) for f in features]
             elif w == "progress" or w in ("distance", "landmark"):
-                values[w] = [_walk(f) for f in features]
+                values[w] = [walk(f) for f in features]
             elif w == "direction":
-                values[w] = [_angle(f.get("bearing_from_start"), q.direction or "") for f in features]
+                values[w] = [angle_outside(f.get("bearing_from_start"), q.direction or "") for f in features]
         return values, confidence, map_choice
 
     def _features(
@@ -480,7 +361,7 @@ class RulePlanner:
     ) -> tuple[list[dict[str, float]], str | None]:
         """Route features per candidate: from MI for the plausible part of the pool (verified first,
         best semantic), straight lines for the rest and in the no-MI ablation."""
-        features = [_straight(c.position, origin, end.position if end else None) for c in pool]
+        features = [straight(c.position, origin, end.position if end else None) for c in pool]
         if "mi" not in self.tools:
             return features, None
         order = sorted(range(len(pool)), key=lambda i: (bool(pool[i].verified), semantic[i]), reverse=True)
@@ -522,7 +403,7 @@ class RulePlanner:
             math.dist(c.position, origin)
             for c in pool
             if c.verified
-            and (direction is None or _angle(bearing_deg(c.x - origin[0], c.y - origin[1]), direction) == 0.0)
+            and (direction is None or angle_outside(bearing_deg(c.x - origin[0], c.y - origin[1]), direction) == 0.0)
         ]
         lo, hi = NEARER_RADIUS
         radius = min(hi, max(lo, min(known))) if known else hi
@@ -549,57 +430,6 @@ class RulePlanner:
             located["end"] = Place(name, second.x, second.y, (second.id,))
 
 
-#: walking distance is about this much longer than the straight line where the map has no path
-DETOUR_FACTOR = 1.4
-
-
-def _relation(q: ParsedQuestion, origin: tuple[float, float] | None, located: dict[str, Place]) -> Relation | None:
-    """The relation :meth:`RulePlanner._spatial` ranks by."""
-    if "end" in located and origin is not None:
-        return Relation("route", origin, located["end"].position)
-    if q.direction:
-        return Relation("direction", origin, direction=q.direction) if origin is not None else None
-    if "landmark" in located:
-        return Relation("landmark", point=located["landmark"].position)
-    if q.nearest and origin is not None:
-        return Relation("nearest", origin)
-    return None
-
-
-def _walk(f: dict[str, float]) -> float:
-    """Walking distance from the start; where the map does not connect the two (a sparse memory),
-    the straight line times :data:`DETOUR_FACTOR`."""
-    d = f.get("distance_from_start", math.inf)
-    if d is not None and math.isfinite(d):
-        return d
-    straight = f.get("straight_line_from_start")
-    return DETOUR_FACTOR * straight if straight is not None and math.isfinite(straight) else math.inf
-
-
-def _angle(bearing: float | None, direction: str) -> float:
-    """Degrees outside the 60-degree cone around ``direction`` (0 inside it)."""
-    from ..tools.mi import angle_off
-
-    if bearing is None or not direction:
-        return math.inf
-    return max(0.0, angle_off(bearing, direction) - 60.0)
-
-
-def _straight(
-    p: tuple[float, float], start: tuple[float, float], end: tuple[float, float] | None
-) -> dict[str, float]:
-    d = math.dist(p, start)
-    f = {
-        "distance_from_start": d,
-        "straight_line_from_start": d,
-        "bearing_from_start": bearing_deg(p[0] - start[0], p[1] - start[1]),
-    }
-    if end is not None:
-        f["detour"] = d + math.dist(end, p) - math.dist(end, start)
-        f["distance_to_path"] = f["detour"]
-    return f
-
-
 def _point(c: Candidate) -> dict[str, Any]:
     return {"x": c.x, "y": c.y, "id": c.id, "name": c.text[:80]}
 
@@ -609,25 +439,6 @@ def _explain(best: Scored, target: str) -> str:
     how = f"verified by {c.check.source}" if c.verified and c.check else "not verified"
     terms = ", ".join(f"{k} {v:.2f}" for k, v in best.penalties.items())
     return f"{target}: memory {c.id} ({how}, semantic {best.semantic:.2f}{', ' + terms if terms else ''})"
-
-
-def _grounded(text: str, vocabulary: Any) -> bool:
-    """Does some caption use the head noun of ``text`` (as itself, its singular or plural)?"""
-    head = head_of(text)
-    return any(form in vocabulary for form in (head, head + "s", head + "es"))
-
-
-def not_seen_text(target: str, nearest: Candidate | None, match: float = 0.0) -> str:
-    """What a refusal says: the thing was not seen, and the nearest miss (what the memory holds that
-    came closest, and where)."""
-    if nearest is None:
-        return f"I saw no {target}: no memory matches it"
-    caption = " ".join(nearest.caption.split())
-    caption = caption if len(caption) <= 80 else caption[:77] + "..."
-    return (
-        f"I saw no {target}; the closest thing I saw was {caption!r} at ({nearest.x:.1f}, {nearest.y:.1f}) "
-        f"(memory {nearest.id}, caption match {match:.2f})"
-    )
 
 
 def _dumps(value: Any) -> str:

@@ -265,3 +265,16 @@ def score(
     tied = [s for s in ranked if s.tier == top.tier and s.total >= top.total - TIE]
     rest = [s for s in ranked if not (s.tier == top.tier and s.total >= top.total - TIE)]
     return sorted(tied, key=lambda s: s.tie_key(recency), reverse=True) + rest
+
+
+def not_seen_text(target: str, nearest: Candidate | None, match: float = 0.0) -> str:
+    """What a refusal says: the thing was not seen, and the nearest miss (what the memory holds that
+    came closest, and where)."""
+    if nearest is None:
+        return f"I saw no {target}: no memory matches it"
+    caption = " ".join(nearest.caption.split())
+    caption = caption if len(caption) <= 80 else caption[:77] + "..."
+    return (
+        f"I saw no {target}; the closest thing I saw was {caption!r} at ({nearest.x:.1f}, {nearest.y:.1f}) "
+        f"(memory {nearest.id}, caption match {match:.2f})"
+    )

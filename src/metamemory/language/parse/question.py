@@ -30,22 +30,19 @@ from .common import join, sentences, singular, strip_punct
 from .kind import POSITION, Kind, question_kind
 from .local import TOGETHER, where_am_i, which_place
 from .position import extract_position
+from .structure import PLACE_WORDS, head_of, loose_colour, structural_targets
 from .target import (
     FIND,
     NEED,
-    PLACE_WORDS,
     Target,
     TargetKind,
     antecedents,
     demonstrated,
     fallback,
     has_lead,
-    head_of,
-    loose_colour,
     object_list,
     pick_question,
     resolve,
-    structural_targets,
     target,
     vague,
 )
@@ -119,6 +116,21 @@ class Question:
     normalised: str = ""
     #: where each feature stands in :attr:`normalised` (features whose words are not there: absent)
     spans: dict[str, Span] = field(default_factory=dict)
+
+    def summary(self) -> str:
+        """The parse in one sentence, as a hint for a model that reads the question itself."""
+        named = {
+            "target": self.target,
+            "stated position": list(self.at) if self.at is not None else None,
+            "landmark": self.landmark,
+            "route": [self.start, self.end] if self.end else None,
+            "direction": self.direction,
+            "nearest": self.nearest or None,
+            "need": self.need,
+            "things seen together": self.things or None,
+        }
+        shown = "; ".join(f"{k}: {v}" for k, v in named.items() if v)
+        return f"An offline parse of the question reads: {shown}." if shown else ""
 
     def to_json(self) -> dict[str, Any]:
         d = {k: v.value if isinstance(v, Enum) else v for k, v in asdict(self).items()}

@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 from enum import StrEnum
 
-from ..chunk import LOCATIVE, noun_phrase, noun_phrases, tokenize
+from ..chunk import noun_phrase, noun_phrases
 from ..words import (
     ABSTRACT,
     COLOURS,
@@ -21,13 +21,12 @@ from ..words import (
     PRONOUNS,
     STOP_WORDS,
     TIME_WORDS,
-    WH_WORDS,
     colour,
     lemma,
-    readings,
     tokens,
 )
 from .common import POLITE, TRAIL, F, clean_np, split_list, strip_punct
+from .structure import OF_HEADS, PLACE_WORDS, head_of
 
 
 class TargetKind(StrEnum):
@@ -177,7 +176,6 @@ _FALLBACK_WORDS = re.compile(
 )
 
 
-PLACE_WORDS = frozenset(["place", "spot", "somewhere", "anywhere", "area", "room", "space", "someplace"])
 _PLACES = "|".join(sorted(PLACE_WORDS))
 
 
@@ -292,74 +290,6 @@ def _target_at(s: str) -> Target | None:
 
 
 #: heads that stand for the thing of their "of" phrase: "the location of the green locker"
-_OF_HEADS = frozenset(["location", "position", "whereabouts", "coordinates", "place", "spot", "way", "direction"])
-
-
-def _named_thing(text: str, head: str) -> tuple[str, str] | None:
-    """(text, head) of the thing a noun phrase names, or None when it names none: a person, a
-    time, a pronoun, a word of talk ("help", "clue"), a bare place word or colour; "location of X"
-    names X."""
-    if head in _OF_HEADS and " of " in text:
-        text = text.split(" of ", 1)[1]
-        head = text.split(" ")[-1].lower()
-    low = head.lower()
-    if low in _OF_HEADS and low not in PLACE_WORDS:  # "my position", "the location": where, not what
-        return None
-    if low in PLACE_WORDS and text.lower() != low:  # "Room 224", "the Gym Storage room": a named place
-        return text, low
-    if low in PEOPLE or low in TIME_WORDS or low in PRONOUNS or low in ABSTRACT or low in PLACE_WORDS:
-        return None
-    if (low in STOP_WORDS and text.lower() == low) or colour(low) or not any(c.isalpha() for c in low):
-        return None  # ("trash can": a compound whose head is also a closed word is a thing)
-    return text, low
-
-
-def structural_targets(q: str) -> list[str]:
-    """The things a question sentence names, from its structure alone, in order: its noun phrases
-    (verbs before their objects, words after a subject and its auxiliary are not nouns: "could you
-    *spot* the sofa", "do you *recall* a bin"), less those that name no thing (:func:`_named_thing`).
-    These are the candidate targets the memory then grounds (:mod:`metamemory.agent.grounding`)."""
-    text = strip_punct(POLITE.sub("", q))
-    low = text.lower()
-    out: list[str] = []
-    at = 0
-    for phrase in noun_phrases(text):
-        i = low.find(phrase.text.lower(), at)
-        before = tokens(low[:i])[-3:] if i >= 0 else []
-        at = i + len(phrase.text) if i >= 0 else at
-        # after a first thing, a phrase in a locative ("a harp anywhere in the library") says where
-        located = bool(out) and any(w in LOCATIVE for w in before[-2:]) and not set(before[-2:]) & WH_WORDS
-        named = _named_thing(phrase.text, phrase.head)
-        if named is not None and named[0] not in out and not located:
-            out.append(named[0])
-    return out
-
-
-def loose_colour(q: str, target_text: str) -> str | None:
-    """A colour the sentence gives its thing apart from the noun phrase, when the target has none:
-    after it ("the sofa, the grey one", "a chair that is red", "the bin in blue"). A colour counts
-    when no noun of its own follows it (it modifies no other thing); None if there is none or more
-    than one."""
-    if any(colour(w) for w in tokens(target_text)):
-        return None
-    toks = tokenize(strip_punct(q))
-    found = []
-    for i, tok in enumerate(toks):
-        name = colour(tok.low) if tok.kind == "word" else None
-        if name is None:
-            continue
-        nxt = toks[i + 1] if i + 1 < len(toks) else None
-        if nxt is None or nxt.kind == "punct" or nxt.low in STOP_WORDS or not readings(nxt.low) & {"NOUN", "PROPN"}:
-            found.append(name)
-    return found[0] if len(set(found)) == 1 else None
-
-
-def head_of(text: str) -> str:
-    """The head noun of a target's text ("green locker with a sticker" -> "locker")."""
-    phrase = noun_phrase(text)
-    return lemma(phrase.head if phrase is not None else text.split(" ")[-1])
-
-
 _DEMONSTRATIVE = re.compile(r"\b(?:that|this|the\s+same|those|these)\s+(?P<head>[\w-]+)", F)
 
 
@@ -415,7 +345,7 @@ def vague(found: Target | None) -> bool:
         return True
     words = [w for w in tokens(found.text) if w not in STOP_WORDS]
     return found.kind == FIND and (
-        not words or all(w in PRONOUNS or w in PLACE_WORDS or w in ABSTRACT or w in _OF_HEADS for w in words)
+        not words or all(w in PRONOUNS or w in PLACE_WORDS or w in ABSTRACT or w in OF_HEADS for w in words)
     )
 
 

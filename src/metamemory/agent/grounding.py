@@ -1,0 +1,104 @@
+"""The question grounded in what the memory saw, for the offline planner: misspelt words corrected
+towards the captions' words, the target chosen among the things the sentence names by what the
+captions speak about, and whether the memory supports a thing at all (:mod:`.scoring`).
+
+:class:`Grounding` is a part of :class:`metamemory.agent.planner.RulePlanner` (it uses the
+planner's retrieval and matching: ``ctx``, ``trace``, ``ssr``, ``lookup``, ``fit``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
+
+from ..language.parse import ParsedQuestion
+from ..language.parse.structure import head_of
+from ..language.parse.target import TargetKind
+from ..language.spelling import correct
+from ..tools.caption_match import near_words
+from ..tools.context import caption_stats
+from .scoring import supported
+
+if TYPE_CHECKING:
+    from ..tools.context import ToolContext
+    from ..tools.results import Candidate
+    from ..trace import Trace
+
+
+class Grounding:
+    """Grounding steps of the rule planner (see the module docs); the planner provides ``ssr``,
+    ``lookup`` and ``fit``."""
+
+    ctx: ToolContext
+    trace: Trace
+
+    def _correct(self, q: ParsedQuestion) -> ParsedQuestion:
+        """The parse with misspelt words of its names corrected against the memory's vocabulary."""
+        vocabulary = caption_stats(self.ctx.memory).vocabulary
+        changes: dict[str, str] = {}
+
+        def fix(text: str | None) -> str | None:
+            if not text:
+                return text
+            fixed, changed = correct(text, vocabulary)
+            changes.update(changed)
+            return fixed
+
+        fixed = replace(
+            q,
+            target=fix(q.target),
+            query=fix(q.query) or "",
+            start=fix(q.start),
+            end=fix(q.end),
+            landmark=fix(q.landmark),
+            things=[fix(t) or t for t in q.things],
+        )
+        if changes:
+            self.trace.note("note", f"spelling: {changes}")
+        return fixed
+
+    def ground(self, q: ParsedQuestion) -> ParsedQuestion:
+        """The target grounded in what the memory saw: when no caption uses the target's head noun,
+        nor a word of nearly its meaning (by the embedder, among the captions it retrieves), but
+        another thing the sentence names is one the captions speak about, that thing is the target
+        ("could you spot the sofa": "spot" is no thing the memory holds, "sofa" is)."""
+        if q.target_kind != TargetKind.FIND or not q.target or len(q.phrases) < 2:
+            return q
+        vocabulary = caption_stats(self.ctx.memory).vocabulary
+        if _grounded(q.target, vocabulary):
+            return q
+        other = next((p for p in q.phrases if p != q.target and _grounded(p, vocabulary)), None)
+        if other is None:
+            return q
+        # a word the captions never use may still mean one they do ("couch" where they say "sofa")
+        seen = [c.caption for c in self.lookup(q.target, k=5)]
+        if near_words(head_of(q.target), seen, self.ctx.memory.embedder):
+            return q
+        self.trace.note("note", f"grounded: {q.target!r} is no word of the memory's captions; {other!r} is")
+        return replace(q, target=other, query=other)
+
+    def thing_supported(self, thing: str, hits: list[Candidate]) -> bool:
+        """Does anything among ``hits`` support ``thing`` (:func:`.scoring.supported`)?"""
+        stored = self.fit(hits, [thing], stored=True)[0]
+        return supported(hits, stored, self.fit(hits, [thing])[0])
+
+    def _supported_phrase(self, q: ParsedQuestion) -> str | None:
+        """The first other thing the question sentence names that the memory supports, if any."""
+        own = head_of(q.target or "")
+        for phrase in q.phrases:  # another thing, not the same one with fewer words ("sofa" for "purple sofa")
+            if head_of(phrase) != own and self.thing_supported(phrase, self.ssr(phrase)):
+                return phrase
+        return None
+
+    @staticmethod
+    def _judged(q: ParsedQuestion) -> bool:
+        """Can support decide this question: a thing asked for by name? (An event is no thing to see;
+        a need is matched through the things the needs table says meet it, too loosely to refuse on:
+        a need is answered with the best that meets it.)"""
+        return q.target_kind == TargetKind.FIND
+
+
+def _grounded(text: str, vocabulary: Any) -> bool:
+    """Does some caption use the head noun of ``text`` (as itself, its singular or plural)?"""
+    head = head_of(text)
+    return any(form in vocabulary for form in (head, head + "s", head + "es"))
