@@ -389,3 +389,15 @@ def test_tags_come_from_the_documented_vocabulary(suite):
     tags = Counter(t for q in suite.questions for t in q.tags)
     assert set(tags) <= set(KINDS) | EXTRA_TAGS, set(tags) - set(KINDS) - EXTRA_TAGS
     assert all(q.kind not in q.tags for q in suite.questions), "a primary kind repeated as a tag"
+
+
+@pytest.mark.parametrize("name", ["dev_fresh.json", "dev_fresh2.json"])
+def test_the_fresh_dev_sets_load_and_every_truth_holds_in_its_world(name):
+    """The blind dev sets beside the suite (tuning data, like the dev half): valid files whose
+    truths resolve and whose bases hold in the dev worlds."""
+    fresh = load_suite(HERE / name)
+    assert fresh.kinds().get("absent", 0) >= 10
+    for world_name, spec in fresh.worlds.items():
+        world = json.loads(json.dumps(generate_world(spec["size"], spec["seed"]).to_json()))
+        cases = suite_cases(fresh, world_name, world)
+        assert len(cases) == sum(q.world == world_name for q in fresh.questions)
