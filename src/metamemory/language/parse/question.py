@@ -26,7 +26,7 @@ from ...errors import MetamemoryError
 from ..needs import things_for
 from ..words import COLOURS, normalise, tokens
 from .clauses import Spatial, on_the_way, place_in, place_of, route, spatial
-from .common import join, sentences, singular, strip_punct
+from .common import NUM, join, sentences, singular, strip_punct
 from .kind import POSITION, Kind, question_kind
 from .local import TOGETHER, where_am_i, which_place
 from .position import extract_position
@@ -180,7 +180,7 @@ def _number_span(norm: str, at: tuple[float, float] | None) -> Span | None:
     """Where the stated position's numbers stand: from its x to its y, as written."""
     if at is None:
         return None
-    numbers = [(m.start(), m.end(), float(m.group())) for m in re.finditer(r"[-+]?(?:\d+(?:\.\d+)?|\.\d+)", norm)]
+    numbers = [(m.start(), m.end(), float(m.group())) for m in re.finditer(NUM, norm)]
     for (s0, _, x), (_, e1, y) in zip(numbers, numbers[1:], strict=False):
         if x == at[0] and y == at[1]:
             return (s0, e1)
