@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import MetamemoryError
 from ..language.parse import ParsedQuestion, parse_question, question_kind
-from ..language.parse.kind import POSITION, question_sentence
+from ..language.parse.kind import BINARY, POSITION, TEXT, question_sentence
 from ..language.timeref import mentions_time, parse_now
 from ..replies import MAX_MODEL_CALLS
 from ..tools.context import ToolContext
@@ -96,6 +96,10 @@ def answer_question(
     if planner == "llm" and llm is None:
         raise MetamemoryError("--planner llm needs an LLM: pass --llm (e.g. openai:gpt-4o)")
     kind = question_kind(question)
+    early = None
+    if kind in (BINARY, TEXT):  # the parse's relation may make it a where question ("what's the bench west of X")
+        early = parse_question(question)
+        kind = early.kind
     if now is not None:
         parse_now(now)  # a bad value fails before any work
     asked = question
@@ -114,7 +118,8 @@ def answer_question(
     relation = None
     standing = None
     parsed = None
-    question_parse = parse_question(asked)  # the one parse of the question: every step below reads it
+    # the one parse of the question: every step below reads it
+    question_parse = early if early is not None and asked == question else parse_question(asked)
     if llm is not None and planner != "rules":
         result = _run_agent(
             ctx, question, llm, vlm, tools, at, now, max_steps, max_model_calls,

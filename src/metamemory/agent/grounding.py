@@ -11,11 +11,13 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
+from ..language.chunk import noun_phrases
 from ..language.parse import ParsedQuestion
 from ..language.parse.structure import head_of
 from ..language.parse.target import TargetKind
 from ..language.spelling import correct
-from ..tools.caption_match import near_words
+from ..language.words import colour
+from ..tools.caption_match import near_words, nearest_name
 from ..tools.context import caption_stats
 from .scoring import supported
 
@@ -62,11 +64,13 @@ class Grounding:
         nor a word of nearly its meaning (by the embedder, among the captions it retrieves), but
         another thing the sentence names is one the captions speak about, that thing is the target
         ("could you spot the sofa": "spot" is no thing the memory holds, "sofa" is)."""
-        if q.target_kind != TargetKind.FIND or not q.target or len(q.phrases) < 2:
+        if q.target_kind != TargetKind.FIND or not q.target:
             return q
         vocabulary = caption_stats(self.ctx.memory).vocabulary
         if _grounded(q.target, vocabulary):
             return q
+        if len(q.phrases) < 2 or not any(p != q.target and _grounded(p, vocabulary) for p in q.phrases):
+            return self._captions_name(q, vocabulary)
         other = next((p for p in q.phrases if p != q.target and _grounded(p, vocabulary)), None)
         if other is None:
             return q
@@ -76,6 +80,29 @@ class Grounding:
             return q
         self.trace.note("note", f"grounded: {q.target!r} is no word of the memory's captions; {other!r} is")
         return replace(q, target=other, query=other)
+
+    def _captions_name(self, q: ParsedQuestion, vocabulary: Any) -> ParsedQuestion:
+        """The target named as the captions name it, when its head noun is no word of theirs but
+        the captions of the memories most like it name a thing of nearly the same meaning ("the
+        bookcase" where captions say "bookshelf"); its colour is kept. Unchanged otherwise."""
+        target = q.target or ""
+        words = target.split(" ")
+        tint = [w for w in words if colour(w.lower())]
+        name = " ".join(w for w in words if not colour(w.lower()))
+        if not name or " with " in name:
+            return q
+        names = []
+        for c in self.lookup(name, k=8):
+            for phrase in noun_phrases(c.caption):
+                kept = " ".join(w for w in phrase.text.split(" ") if not colour(w.lower())).lower()
+                if kept and _grounded(kept, vocabulary):
+                    names.append(kept)
+        found = nearest_name(name.lower(), names, self.ctx.memory.embedder)
+        if found is None:
+            return q
+        renamed = " ".join([*tint, found[0]])
+        self.trace.note("note", f"grounded: the captions call {name!r} {found[0]!r} (cosine {found[1]:.2f})")
+        return replace(q, target=renamed, query=q.query.replace(name, found[0]) if name in q.query else renamed)
 
     def thing_supported(self, thing: str, hits: list[Candidate]) -> bool:
         """Does anything among ``hits`` support ``thing`` (:func:`.scoring.supported`)?"""

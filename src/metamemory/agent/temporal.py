@@ -39,7 +39,7 @@ from ..language.parse.kind import BINARY, DURATION, TEXT, TIME, question_sentenc
 from ..language.parse.target import event_object
 from ..language.timeref import fit_zone, iso, parse_now, stated_times, time_reference
 from ..tools.results import Candidate
-from ..types import BinaryValue, DurationValue, MemoryRecord, TimeValue
+from ..types import NOT_SEEN, BinaryValue, DurationValue, MemoryRecord, TimeValue
 from .motion import answer_stop, asks_stop
 from .planner import MAX_ALTERNATIVES, RulePlanner
 from .scoring import score
@@ -443,12 +443,14 @@ def _whether(
     found = sightings(planner, queries, (lo, hi))
     where = _span((lo, hi), clock)
     if not found:
-        return KindResult(BinaryValue(False), ids, f"{target}: no verified sighting in {where}")
+        why = f"{NOT_SEEN}: {target}: no verified sighting in {where}"
+        return KindResult(BinaryValue(False), ids, why, reason=NOT_SEEN)  # "no": the memory never saw one
     backed = _corroborated(planner, found, target)  # a question that checks many memories collects slips
     if not backed:
         return KindResult(
             BinaryValue(False), ids,
-            f"{target}: {len(found)} lone confirmation(s) in {where} that no caption supports; taken as not seen",
+            f"{NOT_SEEN}: {target}: {len(found)} lone confirmation(s) in {where} that no caption supports",
+            reason=NOT_SEEN,
         )
     why = f"{target}: {len(backed)} corroborated sighting(s) in {where}, the best memory {backed[0].id}"
     return KindResult(BinaryValue(True), [c.id for c in backed[:5]] + ids, why)

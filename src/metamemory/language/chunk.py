@@ -26,6 +26,7 @@ from functools import lru_cache
 
 from .words import (
     AUXILIARIES,
+    COMPLEX_PREPOSITIONS,
     CONJUNCTIONS,
     DETERMINERS,
     NEGATIONS,
@@ -150,9 +151,18 @@ def _skip_det(toks: list[Token], i: int) -> int:
 def _body(toks: list[Token], i: int) -> int:
     """End (exclusive) of the noun-phrase body starting at ``i`` (``i`` itself when there is none)."""
     j = i
+    asked = i > 0 and toks[i - 1].low in ("which", "what")  # "which sofa lies on the way"
     while j < len(toks):
         tok = toks[j]
         nxt = toks[j + 1] if j + 1 < len(toks) else None
+        if j > i and nxt is not None and f"{tok.low} {nxt.low}" in COMPLEX_PREPOSITIONS:
+            break  # "the vending machine relative to Room 121"
+        if asked and j > i and _clause_verb(tok, nxt, at_end=True):
+            break
+        if j > i and _reduced_relative(tok, nxt):
+            break  # "a dog *running* around", "a cat hiding in the cafeteria"
+        if j > i and inflected_verb(tok.low) and (nxt is None or nxt.kind == "punct" or nxt.low in _PARTICLES or nxt.low in PREPOSITIONS):
+            break  # "where the blue key *ended* up": the clause's verb
         if _nominal(tok) or (tok.low == "can" and j > i and toks[j - 1].low in _CAN_NOUNS):
             j += 1
         elif _premodifier(tok, nxt):
@@ -164,6 +174,27 @@ def _body(toks: list[Token], i: int) -> int:
         else:
             break
     return j
+
+
+def _reduced_relative(tok: Token, nxt: Token | None) -> bool:
+    """A verb's -ing form after a noun and before a preposition opens a clause about the noun."""
+    return (
+        tok.low.endswith("ing")
+        and nxt is not None
+        and (nxt.low in PREPOSITIONS or nxt.low in ("around", "about", "away"))
+        and "VERB" in readings(tok.low)
+    )
+
+
+def _clause_verb(tok: Token, nxt: Token | None, at_end: bool = False) -> bool:
+    """After "which <noun>", a word that can be a verb in its -s form, before a preposition or an
+    adverb, is the clause's verb: "which sofa *lies* on the way", "what bin *sits* nearest"."""
+    low = tok.low
+    if not low.endswith("s") or "VERB" not in readings(low):
+        return False
+    if nxt is None or nxt.kind == "punct":
+        return at_end
+    return nxt.low in PREPOSITIONS or nxt.low in SUPERLATIVES or nxt.low.endswith("ly")
 
 
 def _pair(before: Token, after: Token) -> bool:
@@ -231,7 +262,7 @@ def _join(toks: list[Token]) -> str:
 #: words that may stand between a verb and its object: "point out the bin", "pick up a cup"
 _PARTICLES = frozenset(["out", "up", "down", "over", "back", "off"])
 #: object pronouns a verb may take before its object: "fetch me the cup", "show us the exit"
-_OBJECT_PRONOUNS = frozenset(["me", "us", "him", "her", "them"])
+_OBJECT_PRONOUNS = frozenset(["me", "us", "you", "him", "her", "them"])
 #: determiners that open a verb's object ("that"/"which" also open relative clauses: "sign that says")
 _OBJECT_DETERMINERS = DETERMINERS - frozenset(["this", "that", "these", "those"])
 
@@ -244,8 +275,8 @@ def _verb_before_object(toks: list[Token], i: int) -> bool:
     tok = toks[i]
     if tok.kind != "word" or "VERB" not in readings(tok.low):
         return False
-    if i == 0 and tok.low.endswith("ing") and len(toks) > 1 and toks[1].low in PREPOSITIONS:
-        return True  # "Heading from the Gym to ...": a participle opening the sentence
+    if i == 0 and tok.low.endswith("ing") and len(toks) > 1 and (toks[1].low in PREPOSITIONS or toks[1].kind == "punct"):
+        return True  # "Heading from the Gym to ...", "Going - will I pass ...": a participle opening the sentence
     if i > 0 and toks[i - 1].kind in ("word", "number", "quote") and (
         toks[i - 1].low in DETERMINERS or _nominal(toks[i - 1])
     ):
@@ -282,9 +313,19 @@ def _verb_at(toks: list[Token], i: int) -> bool:
     )
 
 
+def _no_start(toks: list[Token], i: int) -> bool:
+    """A word that opens no phrase though it could be a noun: the first word of a complex
+    preposition ("*relative* to"), a clause's verb right after its subject phrase ("which sofa *lies*
+    on the way")."""
+    nxt = toks[i + 1] if i + 1 < len(toks) else None
+    if nxt is not None and f"{toks[i].low} {nxt.low}" in COMPLEX_PREPOSITIONS:
+        return True
+    return i > 0 and _nominal(toks[i - 1]) and _clause_verb(toks[i], nxt)
+
+
 def _phrase_at(toks: list[Token], i: int) -> tuple[Phrase, int] | None:
     """The first noun phrase at or after token ``i`` and the index just past it."""
-    while i < len(toks) and (not _starts(toks, i) or _after_subject(toks, i) or _verb_at(toks, i)):
+    while i < len(toks) and (not _starts(toks, i) or _after_subject(toks, i) or _verb_at(toks, i) or _no_start(toks, i)):
         i += 1
     if i >= len(toks):
         return None

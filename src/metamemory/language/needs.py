@@ -57,6 +57,8 @@ NEEDS: tuple[tuple[frozenset[str], tuple[str, ...]], ...] = tuple(
         ("injury", "first aid kit"),
         ("bandage", "first aid kit"),
         ("plaster", "first aid kit"),
+        ("patch", "first aid kit"),
+        ("bleed", "first aid kit"),
         ("cut finger", "first aid kit"),
         ("first aid", "first aid kit"),
         ("bleed", "first aid kit"),

@@ -35,6 +35,15 @@ AUXILIARIES = wordset("""is are was were be been being am do does did done can c
 PREPOSITIONS = wordset("""of with in on at near by from to for into onto inside outside behind beside besides between
     under over above below beneath across along around through toward towards against among past
     within without opposite next via out""")
+#: a word and the preposition after it that together act as one ("relative to", "close to")
+COMPLEX_PREPOSITIONS = frozenset(
+    f"{w} {p}"
+    for w, p in (
+        ("relative", "to"), ("next", "to"), ("close", "to"), ("closer", "to"), ("closest", "to"),
+        ("nearest", "to"), ("adjacent", "to"), ("prior", "to"), ("due", "to"), ("according", "to"),
+        ("across", "from"), ("away", "from"), ("far", "from"),
+    )
+)
 CONJUNCTIONS = wordset("and or but so because if while when whereas although though than as")
 WH_WORDS = wordset("where what which who whom whose how why when")
 #: words that pad a request without naming anything: politeness, time, hedges, place adverbs
@@ -56,7 +65,7 @@ PEOPLE = wordset(
     neighbor roommate classmate classmates buddy guy guys lady man woman group"""
 )
 TIME_WORDS = wordset(
-    """second seconds minute minutes hour hours morning afternoon evening night today tonight tomorrow
+    """second seconds sec secs minute minutes min mins hour hours hr hrs morning afternoon evening night today tonight tomorrow
     yesterday day days week weeks month year time moment while monday tuesday wednesday thursday friday
     saturday sunday mondays tuesdays wednesdays thursdays fridays saturdays sundays weekend lunchtime"""
 )

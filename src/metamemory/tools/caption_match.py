@@ -398,6 +398,26 @@ def _near_words(content: list[str], parsed: list[_Caption], embedder: Embedder) 
     return {w: {words[j] for j in np.flatnonzero(sims[i] >= WORD_SIM)} for i, w in enumerate(wanted)}
 
 
+#: a thing's name and a caption's name for it mean the same thing from this cosine on ("couch" and
+#: "sofa" 0.86, "bookcase" and "bookshelf" 0.71; "motorcycle" and "car" 0.58 do not; all-MiniLM-L6-v2)
+SYNONYM_SIM = 0.65
+
+
+def nearest_name(name: str, names: Sequence[str], embedder: Embedder) -> tuple[str, float] | None:
+    """The one of ``names`` closest in meaning to ``name`` and its cosine, when that reaches
+    :data:`SYNONYM_SIM` ("bookcase" -> "bookshelf"); None otherwise."""
+    import numpy as np
+
+    options = [n for n in dict.fromkeys(names) if n and n != name]
+    if not options:
+        return None
+    vectors = np.asarray(_CACHE.vectors(embedder, [name, *options]), dtype=float)
+    vectors /= np.maximum(np.linalg.norm(vectors, axis=1, keepdims=True), 1e-12)
+    sims = vectors[1:] @ vectors[0]
+    best = int(np.argmax(sims))
+    return (options[best], float(sims[best])) if sims[best] >= SYNONYM_SIM else None
+
+
 def near_words(word: str, captions: Sequence[str], embedder: Embedder) -> set[str]:
     """The words of ``captions`` (lemmas) that are ``word`` or nearly mean it (cosine >=
     :data:`WORD_SIM`: "couch" for "sofa"); empty when none of them names it."""

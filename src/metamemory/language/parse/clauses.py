@@ -44,7 +44,7 @@ _ROUTE_RULES = [
         rf"(?P<end>{LM})\s+from\s+(?P<start>{LM}){END}",
     )
 ]
-_ON_THE_WAY = re.compile(r"\b(?:on|along)\s+(?:the|my|our)\s+(?:way|route)\b", F)
+_ON_THE_WAY = re.compile(r"\b(?:(?:on|along)\s+(?:the|my|our)\s+(?:way|route)|en\s+route)\b", F)
 
 _DIR_RULES = [
     re.compile(p, F)

@@ -24,7 +24,7 @@ import re
 from enum import StrEnum
 
 from ..timeref import stated_times
-from ..words import normalise
+from ..words import ABSTRACT, AUXILIARIES, STOP_WORDS, normalise, readings
 from .common import POLITE, F, sentences, strip_punct
 
 
@@ -52,6 +52,11 @@ _FRAME = re.compile(
     r"would\s+you\s+be\s+so\s+kind\s+as\s+to\s+tell\s+me)\s+(?=(?:where|when|what|which|who|how|whether|if)\b)",
     F,
 )
+#: nouns of a property, not of a thing: "which colour", "what brand" ask for a word, not a place
+_PROPERTIES = (
+    r"colou?rs?|directions?|sides?|brands?|kinds?|types?|sorts?|numbers?|words?|letters?|hand|floors?|"
+    r"shapes?|sizes?|makes?|models?|names?|materials?|days?|dates?|years?|months?"
+)
 _LEADS: list[tuple[Kind, re.Pattern[str]]] = [
     (kind, re.compile("^(?:" + p + r")(?![\w'])", F))
     for kind, p in (
@@ -69,11 +74,7 @@ _LEADS: list[tuple[Kind, re.Pattern[str]]] = [
             r"what\s+(?:is|are|was|were)\s+(?:the\s+)?(?:location|position|coordinates?|way|route|closest|nearest)"
             r"|what\s+about|what\s+(?:room|place|area)",
         ),
-        (
-            TEXT,
-            r"which\s+(?:colou?rs?|directions?|sides?|brands?|kinds?|types?|sorts?|numbers?|words?|letters?|hand|"
-            r"floors?|way\s+(?:did|do|does|was|were))",
-        ),
+        (TEXT, rf"(?:which|what)\s+(?:{_PROPERTIES}|way\s+(?:did|do|does|was|were))"),
         (POSITION, r"(?:in\s+|at\s+|on\s+)?which"),
         (TEXT, r"what|who|whom|whose|why|how|describe|tell\s+me\s+about|name|list|count"),
         (
@@ -130,8 +131,19 @@ def _lead(s: str, embedded: bool = False) -> str | None:
             return None
         if kind == BINARY:
             return _binary(s)
+        if kind == TEXT and m.group().lower() == "what" and _names_a_thing(s[m.end() :]):
+            return POSITION  # "What sofa is the shortest walk from Room 143?": which one, where
         return kind
     return None
+
+
+def _names_a_thing(rest: str) -> bool:
+    """Does "what" determine a noun of a thing here ("what *sofa* is ...")? Not a property (those
+    took their rule above), a closed word, a word of talk or a verb ("what happened")."""
+    words = re.findall(r"[a-z]+", rest.lower())[:2]
+    if not words or words[0] in STOP_WORDS or words[0] in ABSTRACT or "NOUN" not in readings(words[0]):
+        return False
+    return "VERB" not in readings(words[0]) or (len(words) > 1 and words[1] in AUXILIARIES)
 
 
 _ASKING_WHEN = re.compile(rf"^(?:when|(?:at\s+)?what\s+time|since\s+when)\s+{_AUX}\b|^how\s+long\s+ago\b", F)
@@ -167,6 +179,24 @@ def question_sentence(text: str) -> tuple[Kind, str]:
             if kind is not None:
                 return kind, s
     return POSITION, parts[-1] if parts else norm
+
+
+_PROPERTY = re.compile(rf"\b(?:{_PROPERTIES})\b|\bhow\s+(?:many|much)\b|\bwho\b|\bwhy\b|\bdescribe\b", F)
+#: "what" that asks which thing: "what is the <thing>", "what <thing>" (not "what happened")
+_WHAT_THING = re.compile(r"\bwhat\s+(?:is|are|was|were)\s+(?:the|a|an|that|this)\s|\bwhat\s+(?=[a-z]+\s+(?:is|are|was|were)\b)", F)
+_PAST = re.compile(r"^(?:.*?\b)?(?:did|have|has|had|was|were)\s+(?:i|we|you)\b", F)
+
+
+def with_relation(kind: Kind, text: str, *, on_route: bool, related: bool) -> Kind:
+    """The kind once the parse knows the question's relation: "What's the bench just west of the
+    Library?" asks which bench, so where (no property is asked: not "what colour is the sofa near
+    the door"); "Will I walk past a fire hydrant?" on a route ahead asks where one is on the way
+    (not "did I pass a bin", a question about what the memory holds)."""
+    if kind == TEXT and related and not _PROPERTY.search(text) and _WHAT_THING.search(normalise(text)):
+        return POSITION
+    if kind == BINARY and on_route and not _PAST.match(normalise(text)):
+        return POSITION
+    return kind
 
 
 def question_kind(text: str) -> Kind:

@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import re
 
+from ..chunk import noun_phrases
+from ..words import ABSTRACT, PRONOUNS, TIME_WORDS, WH_WORDS, colour, inflected_verb, readings
 from .common import POLITE, F, clean_np, split_list, strip_punct
 
 _WHERE_AM_I = re.compile(
-    r"\b(?:where\s+am\s+i(?:\s+(?:now|right\s+now|currently|standing|located))?"
+    # "where am I", "where on campus am I", "where exactly are we now"
+    r"\b(?:where(?:\s+(?!is\b|are\b|was\b|can\b|could\b|do\b|did\b|i\b|we\b|you\b)[\w-]+){0,3}?\s+(?:am\s+i|are\s+we)\b"
+    r"(?:\s+(?:now|right\s+now|currently|standing|located))?"
     r"|where\s+(?:are\s+we|is\s+this(?:\s+place)?)"
     r"|(?:(?:can|could|would|will)\s+you\s+|do\s+you\s+|please\s+)?"
     r"(?:tell\s+me|know|figure\s+out|guess|find\s+out|work\s+out)\s+where\s+(?:i\s+am|we\s+are)"
@@ -55,6 +59,8 @@ _WHICH_RULES = [
         rf"^(?:which|what)\s+{_PLACE_NP}\s+(?:is|are)\s+(?P<list>.+?)\s+in$",
     )
 ]
+#: "in what room would A, B and C all be found": a place asked for by "which / what", then any verb
+_WHICH_ANY = re.compile(rf"^(?:(?:in|at|inside)\s+)?(?:which|what)\s+{_PLACE_NP}(?:'s)?\s+(?P<list>.+)$", F)
 #: anywhere in an asking sentence: a place, a verb of having, and two or more things ("find me the
 #: spot with a red chair, a blue bin and a bookshelf", "tell me which room features A, B and C")
 _PLACE_HAS = re.compile(
@@ -68,6 +74,23 @@ TOGETHER = re.compile(
     r"|\bside\s+by\s+side\b|\ball\s+(?:in\s+one\s+place|at\s+once)\b",
     F,
 )
+
+
+def thing_item(item: str) -> bool:
+    """Does a listed item name a thing: not a bare colour ("the black one"), a question ("where is
+    it"), a time or a word of talk ("a sec")?"""
+    words = item.lower().split()
+    if not words or words[0] in WH_WORDS or any(w in WH_WORDS for w in words[:2]):
+        return False
+    head = words[-1].removesuffix("'s")
+    if colour(head) or head in TIME_WORDS or head in ABSTRACT or head in _TALK or head in PRONOUNS:
+        return False
+    known = readings(head)
+    return not inflected_verb(head) and not (known and not known & {"NOUN", "PROPN"})  # "all be found"
+
+
+#: nouns of talk and of time a chatty list may hold: "a sec", "a min"
+_TALK = frozenset(["sec", "secs", "min", "mins", "minute", "question", "q", "one", "ones"])
 
 
 def where_am_i(text: str) -> list[str] | None:
@@ -96,12 +119,17 @@ def which_place(sentence: str, asking: bool = True) -> tuple[str, list[str]] | N
     for rule in _WHICH_RULES:
         m = rule.match(s)
         if m:
-            things = split_list(TOGETHER.sub("", m.group("list")))
+            things = [t for t in split_list(TOGETHER.sub("", m.group("list"))) if thing_item(t)]
             if things:
                 return clean_np(m.group("place")), things
+    m = _WHICH_ANY.match(s)
+    if m:  # the things are the noun phrases after the place, whatever the verb
+        things = [p.text for p in noun_phrases(TOGETHER.sub("", m.group("list"))) if thing_item(p.text)]
+        if len(things) >= 2:
+            return clean_np(m.group("place")), things
     m = _PLACE_HAS.search(s) if asking else None
     if m:
-        things = split_list(TOGETHER.sub("", m.group("list")))
+        things = [t for t in split_list(TOGETHER.sub("", m.group("list"))) if thing_item(t)]
         # "an area with more than eight chairs" asks for some such place; "the room with the
         # printer" names one room by one thing in it
         indefinite = (m.group("det") or "").lower() in ("a", "an", "any", "some")

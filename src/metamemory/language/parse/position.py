@@ -12,7 +12,8 @@ of phrasings:
    ('"12 4"'), part of a longer list of numbers, or a thousands separator ("1,000"). Numbers glued to
    letters, colons or hyphens ("3rd", "3D93F", "10:30", "room 4-12", "2023-01-16") never start a run;
 3. a run of bare numbers with only spaces between them ("12 -4") needs a cue word before it ("at",
-   "position", "coordinates" ...): spaces alone separate too many things that are not positions.
+   "position", "coordinates" ...) unless every number has decimals ("GPS says 100.2 25.7"): spaces
+   alone separate too many things that are not positions.
 
 A run introduced as the speaker's position ("I am at", "my position is", "standing at",
 "coordinates ...", "from", "at") is cut out of the text and reported as stated; any other accepted run
@@ -210,6 +211,8 @@ def _labels_ok(labels: tuple[str, ...]) -> bool:
 def _cued(run: _Run, head: str) -> bool:
     """Does a run need no cue (brackets, labels, a comma or slash), or is one there ("at 12 -4")?"""
     if run.bracketed or any(run.labels) or any(s.strip() for s in run.separators):
+        return True
+    if all("." in n for n in run.numbers):  # "my GPS says 100.2 25.7": decimals count and name nothing
         return True
     word = _WORD_BEFORE.search(head)
     return (word is not None and word.group(1).lower() in CUES) or _LEAD.search(head) is not None

@@ -27,8 +27,9 @@ from ..needs import things_for
 from ..words import COLOURS, normalise, tokens
 from .clauses import Spatial, on_the_way, place_in, place_of, route, spatial
 from .common import NUM, join, sentences, singular, strip_punct
-from .kind import POSITION, Kind, question_kind
-from .local import TOGETHER, where_am_i, which_place
+from .kind import POSITION, Kind, question_kind, with_relation
+from .local import TOGETHER, thing_item, where_am_i, which_place
+from .places import indefinite, read_places, with_places
 from .position import extract_position
 from .structure import PLACE_WORDS, head_of, loose_colour, structural_targets
 from .target import (
@@ -240,6 +241,12 @@ def parse_question(text: str) -> Question:
         confidence["at"] = 1.0 if stated else 0.7
 
     def result(category: str, intent: str, target_text: str | None, **kw: Any) -> Question:
+        asked = with_relation(
+            question_kind(text),
+            text,
+            on_route=intent == Intent.ON_ROUTE,
+            related=intent in (Intent.DIRECTION, Intent.NEAR_LANDMARK, Intent.NEAREST, Intent.ON_ROUTE),
+        )
         kw.setdefault("query", target_text or "")
         named = {"target": target_text, **{k: kw.get(k) for k in ("start", "end", "landmark", "direction", "need")}}
         return Question(
@@ -249,7 +256,7 @@ def parse_question(text: str) -> Question:
             target=target_text,
             at=at,
             confidence=confidence,
-            kind=question_kind(text),
+            kind=asked,
             normalised=norm,
             spans=_spans(norm, named, _number_span(norm, at)),
             **kw,
@@ -273,6 +280,7 @@ def parse_question(text: str) -> Question:
 
     qi = pick_question(parts)
     q, context = parts[qi], parts[:qi] + parts[qi + 1 :]
+    named_places = read_places(q, context)  # the places named, by the words that govern them
     q = _STANDS.sub(r"where was \1", q)  # "where did the ball stand?": the verb is not the thing
     on_route, start, end, q = route(q, context)
     sp = Spatial()
@@ -309,6 +317,18 @@ def parse_question(text: str) -> Question:
         # verb of asking, a word of talk): the first thing the structure names is asked for
         found = Target(candidates[0], FIND, context=found.context)
     if found is not None and found.kind == FIND:
+        whole = candidates + structural_targets(parts[qi])
+        cut_short = next(
+            (
+                c
+                for c in whole
+                if found.text.lower().startswith(c.lower() + " ")
+                and found.text[len(c) + 1 :].split(" ")[0].lower() not in ("and", "or", "&", "with", "of", "for")
+            ),
+            None,
+        )
+        if cut_short is not None:  # "which sofa lies on the way": the structure ends the phrase sooner
+            found = Target(cut_short, FIND, context=found.context)
         tint = loose_colour(q, found.text)
         if tint is not None:  # "the sofa, the grey one": the colour is the sofa's
             found = Target(f"{tint} {found.text}", FIND, context=found.context)
@@ -325,7 +345,9 @@ def parse_question(text: str) -> Question:
     else:  # nothing matched: the bare noun phrase, else the question itself (never empty)
         found = Target(fallback(q) or fallback(work) or strip_punct(norm) or norm)
         confidence["target"] = 0.4
+    found, on_route, start, end = with_places(named_places, found, candidates, on_route, start, end, sp)
     listed = object_list(q) if not (on_route or sp.direction or sp.landmark or sp.nearest) else []
+    listed = [t for t in listed if thing_item(t)]
     if len(listed) > 2 or (len(listed) == 2 and TOGETHER.search(q)):
         # "Where can I find a chair, a table and a lamp?": one place shows them all
         confidence["things"] = 0.8
@@ -333,8 +355,17 @@ def parse_question(text: str) -> Question:
     if sp.nearest:
         confidence["nearest"] = sp.nearest
     start = start or sp.start
+    if (
+        not (sp.nearest or on_route or sp.landmark or start or sp.start or sp.direction)
+        and at is None
+        and named_places.origin
+        and found.kind == FIND
+        and indefinite(q, found.text)
+    ):  # "Smoke in the EE Pantry! Where's an extinguisher?": any one, so the one nearest the asker
+        sp.nearest = 0.7
     if sp.nearest and not (start or sp.landmark) and at is None:
-        start = _context_place(context)  # "Just got out of a meeting in Room 243. Which ... is closest?"
+        # "Stuck in Room 232 with rubbish. Which bin is closest?": where the asker is
+        start = named_places.origin or _context_place(context)
     for name, value in (
         ("start", start),
         ("end", end),

@@ -121,8 +121,9 @@ _LEADS: list[tuple[TargetKind, re.Pattern[str]]] = [
         (NEED, r"(?:i|we)\s+(?:need|want|would\s+like|have|wish)\s+to\s+(?P<need>.+)"),
         (
             NEED,
-            r"(?:i\s+am\s+looking\s+for|find\s+me|show\s+me|i\s+need)\s+(?:a\s+|some\s+)?(?P<place>"
-            r"(?:somewhere|someplace|anywhere|(?:a\s+)?(?:place|spot)))\s+(?:to|for|where\s+i\s+can)\s+(?P<need>.+)",
+            r"(?:(?:i|we)\s+)?(?:am\s+looking\s+for|looking\s+for|find\s+me|show\s+me|need|want|could\s+use)\s+"
+            r"(?:a\s+|some\s+)?(?P<place>(?:somewhere|someplace|anywhere|something|anything|(?:a\s+)?(?:place|spot)))\s+"
+            r"(?:to|for|where\s+i\s+can)\s+(?P<need>.+)",
         ),
         (FIND, r"where\s*(?:is|are|was|were)\s+(?:there\s+)?"),
         (FIND, r"where\s+(?:could|would|might|may|can|will)\s+"),  # "where could the cat be"
@@ -239,14 +240,26 @@ def has_lead(q: str) -> bool:
     return bool(_leads(strip_punct(POLITE.sub("", q)) + " "))
 
 
+_CLAUSE_END = re.compile(r"\s[-\u2013\u2014]\s|;|:")
+
+
 def target(q: str) -> Target | None:
-    """The target of a question sentence (None when it names nothing, e.g. "Where should I go?")."""
+    """The target of a question sentence (None when it names nothing, e.g. "Where should I go?").
+    A need stated in one clause gives way to a thing a later clause asks for ("I need to throw
+    this away - which trash bin is closest?")."""
     s = strip_punct(POLITE.sub("", q)) + " "  # leads end in whitespace: "Where is " names nothing
+    first: Target | None = None
     for _, rest in _leads(s):
         found = _target_at(rest)
-        if found is not None and not vague(found):
+        if found is None or vague(found):
+            continue
+        if first is None:
+            if found.kind != NEED or not _CLAUSE_END.search(rest):
+                return found
+            first = found
+        elif found.kind == FIND and len(rest) < len(s) and _CLAUSE_END.search(s[: len(s) - len(rest)]):
             return found
-    return None
+    return first
 
 
 def _target_at(s: str) -> Target | None:
@@ -274,17 +287,22 @@ def _target_at(s: str) -> Target | None:
     need = _NEED_TAIL.sub("", clean_np(_NEED_TAIL.sub("", _POSSESSIVE.sub("", m.group("need").strip()))))
     if _VAGUE_NEED.match(need):
         return None
+    # "grab a snack from a vending machine", "refill my bottle at a water dispenser": the thing the
+    # need is met at (or with) is named
     named = re.search(
-        r"\b(?:get|grab|buy|pick\s+up|fetch|collect|withdraw|borrow)\b.*?\bfrom\s+(?:a|an|the|some)\s+(?P<thing>.+)$",
+        r"\b(?:(?:get|grab|buy|pick\s+up|fetch|collect|withdraw|borrow)\b.*?\bfrom|at|using)\s+"
+        r"(?:a|an|the|some|one\s+of\s+the)\s+(?P<thing>.+)$",
         need,
         F,
     )
     thing = noun_phrase(named.group("thing")) if named else None
+    if thing is not None and (thing.head in PEOPLE or thing.head in TIME_WORDS):
+        thing = None  # "somewhere to meet at the weekend"
     if thing is not None:  # "grab a snack from a vending machine": the thing is named
         return Target(thing.text, NEED, need=need)
     place = m.groupdict().get("place")
     place = clean_np(place) if place else ""
-    if not place or place.lower() in ("somewhere", "anywhere", "someplace", "place"):
+    if not place or place.lower() in ("somewhere", "anywhere", "someplace", "place", "something", "anything"):
         place = "place"
     return Target(f"{place} to {need}", NEED, need=need)
 

@@ -1,0 +1,133 @@
+"""More of understanding a question nobody here wrote, one hand-made example per feature: the
+kind follows the relation the parse found, a thing is named as the captions name it, decimals are
+a position, a yes/no about a thing never seen is "not seen", clause verbs end noun phrases, and
+local questions in other shapes. None of these is a question of a benchmark suite."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from metamemory.agent.ask import answer_question
+from metamemory.backends.registry import resolve
+from metamemory.language.parse import parse_question
+from metamemory.language.parse.position import extract_position
+from metamemory.tools.caption_match import SYNONYM_SIM, nearest_name
+from metamemory.types import NOT_SEEN
+
+
+@pytest.mark.parametrize(
+    "question,kind",
+    [
+        ("What's the lamp just north of the Boat House?", "position"),  # which lamp: where
+        ("What colour is the lamp next to the Boat House?", "text"),  # a property: a word
+        ("What kiosk is the shortest walk from Hall 9?", "position"),  # "what" before a thing
+        ("What happened near the Boat House?", "text"),
+        ("Leaving Lab 7 for the North Hall. Will I walk past a kiosk?", "position"),  # the way ahead
+        ("I went from Lab 7 to the North Hall. Did I pass a kiosk?", "binary"),  # what the memory holds
+    ],
+)
+def test_the_kind_follows_the_relation_the_parse_found(question: str, kind: str) -> None:
+    assert parse_question(question).kind == kind
+
+
+class _Words:
+    """A stub embedder: each listed word has its own direction; a synonym shares its word's."""
+
+    name = "stub-words"
+    dimension = 4
+
+    def __init__(self, same: dict[str, str]) -> None:
+        self.same = same
+        self.axes = {"sofa": 0, "lamp": 1, "kiosk": 2}
+
+    def embed(self, texts: list[str]) -> list[np.ndarray]:
+        out = []
+        for t in texts:
+            v = np.full(4, 0.05)
+            v[self.axes.get(self.same.get(t, t), 3)] = 1.0
+            out.append(v / np.linalg.norm(v))
+        return out
+
+
+def test_nearest_name_takes_a_caption_word_of_the_same_meaning_only() -> None:
+    words = _Words({"couch": "sofa"})
+    found = nearest_name("couch", ["lamp", "sofa", "kiosk"], words)
+    assert found is not None and found[0] == "sofa" and found[1] >= SYNONYM_SIM
+    assert nearest_name("harp", ["lamp", "sofa"], words) is None  # nothing means it
+
+
+class _Icebox:
+    """The hand memory's embedder, except that "icebox" means "refrigerator"."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.name, self.dimension = inner, inner.name, inner.dimension
+
+    def embed(self, texts):
+        return self.inner.embed(["refrigerator" if "icebox" in t else t for t in texts])
+
+    def embed_one(self, text):
+        return self.embed([text])[0]
+
+
+def test_a_thing_is_asked_for_as_the_captions_name_it(hand_memory) -> None:
+    hand_memory._embedder = _Icebox(hand_memory.embedder)
+    answer = answer_question(hand_memory, "Where is the white icebox?", vlm=resolve("vlm", "fake"), map_reader="rules")
+    assert not answer.refused and answer.position is not None
+    assert answer.position[0] in (40.0, 100.0)  # a refrigerator's memory
+    assert any("the captions call 'icebox' 'refrigerator'" in n for n in answer.trace.notes())
+
+
+def test_a_yes_no_question_about_a_thing_never_seen_is_not_seen(hand_memory) -> None:
+    answer = answer_question(hand_memory, "Have you seen a harp anywhere near the gym today?", vlm=resolve("vlm", "fake"))
+    assert answer.position is None
+    answer = answer_question(hand_memory, "Did you see a harp?", vlm=resolve("vlm", "fake"))
+    assert answer.kind == "binary" and answer.value.value is False and answer.reason == NOT_SEEN
+
+
+@pytest.mark.parametrize(
+    "text,xy",
+    [
+        ("my phone's GPS says 12.5 -4.25, where's a bin?", (12.5, -4.25)),
+        ("It took 2 3 minutes", None),  # bare integers with spaces need a cue
+        ("Room 12 has 3 chairs", None),
+    ],
+)
+def test_decimals_are_a_position_without_a_cue(text: str, xy) -> None:
+    assert extract_position(text)[0] == xy
+
+
+@pytest.mark.parametrize(
+    "question,target",
+    [
+        ("Which kiosk stands beside the Boat House?", "kiosk"),  # the clause's verb after "which N"
+        ("Have you seen a goose wandering around the Boat House?", "goose"),  # a reduced relative
+        ("I've lost track of where the green umbrella ended up", "green umbrella"),  # "track of where"
+        ("Closest kiosk relative to Hall 9?", "kiosk"),  # a complex preposition ends the phrase
+        ("Where are the mugs and plates?", "mugs and plates"),  # a coordination stays whole
+    ],
+)
+def test_clause_words_end_the_noun_phrase(question: str, target: str) -> None:
+    assert parse_question(question).target == target
+
+
+@pytest.mark.parametrize(
+    "question,intent,things",
+    [
+        ("Beside me: a lamp, a kiosk and a mop. Where on the grounds am I?", "where_am_i", ["lamp", "kiosk", "mop"]),
+        ("In what hall would a lamp, a kiosk and a mop all be kept?", "which_place", ["lamp", "kiosk", "mop"]),
+    ],
+)
+def test_local_questions_in_other_shapes(question: str, intent: str, things: list[str]) -> None:
+    q = parse_question(question)
+    assert (q.intent.value, q.things) == (intent, things)
+
+
+def test_a_chatty_list_of_no_things_is_no_place_question() -> None:
+    q = parse_question("sorry to bug you for a sec - the lamp, the green one, where is it?")
+    assert (q.intent.value, q.target) == ("find", "green lamp")
+
+
+def test_a_need_for_something_to_do_is_a_need() -> None:
+    q = parse_question("I grazed my knee and need something to patch it up")
+    assert q.target_kind.value == "need" and "first aid kit" in q.alternatives
