@@ -78,6 +78,12 @@ def test_a_thing_is_asked_for_as_the_captions_name_it(hand_memory) -> None:
     assert any("the captions call 'icebox' 'refrigerator'" in n for n in answer.trace.notes())
 
 
+def test_a_closed_compound_is_asked_for_by_its_head_when_the_captions_use_it(hand_memory) -> None:
+    answer = answer_question(hand_memory, "Where is the minimicrowave?", vlm=resolve("vlm", "fake"), map_reader="rules")
+    assert any("'minimicrowave' is a kind of 'microwave'" in n for n in answer.trace.notes())
+    assert answer.position == (42.0, 0.0)
+
+
 def test_a_yes_no_question_about_a_thing_never_seen_is_not_seen(hand_memory) -> None:
     answer = answer_question(hand_memory, "Have you seen a harp anywhere near the gym today?", vlm=resolve("vlm", "fake"))
     assert answer.position is None

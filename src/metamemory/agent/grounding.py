@@ -16,7 +16,7 @@ from ..language.parse import ParsedQuestion
 from ..language.parse.structure import head_of
 from ..language.parse.target import TargetKind
 from ..language.spelling import correct
-from ..language.words import colour
+from ..language.words import colour, readings
 from ..tools.caption_match import near_words, nearest_name
 from ..tools.context import caption_stats
 from .scoring import supported
@@ -82,15 +82,31 @@ class Grounding:
         return replace(q, target=other, query=other)
 
     def _captions_name(self, q: ParsedQuestion, vocabulary: Any) -> ParsedQuestion:
-        """The target named as the captions name it, when its head noun is no word of theirs but
-        the captions of the memories most like it name a thing of nearly the same meaning ("the
-        bookcase" where captions say "bookshelf"); its colour is kept. Unchanged otherwise."""
+        """The target named as the captions name it (:meth:`_as_captions_say`); unchanged when it
+        is their word already or nothing of theirs means it."""
         target = q.target or ""
-        words = target.split(" ")
+        renamed = self._as_captions_say(target, vocabulary)
+        if renamed == target:
+            return q
+        return replace(q, target=renamed, query=renamed)
+
+    def _as_captions_say(self, text: str, vocabulary: Any) -> str:
+        """``text`` with its thing named as the captions name it, when its head noun is no word of
+        theirs: the last part of a closed compound that is ("houseplant" -> "plant", "dustbin" ->
+        "bin"), else the thing of nearly the same meaning that the captions of the memories most
+        like it name ("bookcase" where they say "bookshelf", by the embedder); its colour is kept."""
+        words = text.split(" ")
         tint = [w for w in words if colour(w.lower())]
         name = " ".join(w for w in words if not colour(w.lower()))
-        if not name or " with " in name:
-            return q
+        if not name or " with " in name or _grounded(name, vocabulary):
+            return text
+        head = name.split(" ")[-1].lower()
+        part = next(
+            (head[k:] for k in range(2, len(head) - 2) if head[k:] in vocabulary and readings(head[:k])), None
+        )
+        if part is not None:
+            self.trace.note("note", f"grounded: {head!r} is a kind of {part!r}, a word of the captions")
+            return " ".join([*tint, part])
         names = []
         for c in self.lookup(name, k=8):
             for phrase in noun_phrases(c.caption):
@@ -99,10 +115,17 @@ class Grounding:
                     names.append(kept)
         found = nearest_name(name.lower(), names, self.ctx.memory.embedder)
         if found is None:
-            return q
-        renamed = " ".join([*tint, found[0]])
+            return text
         self.trace.note("note", f"grounded: the captions call {name!r} {found[0]!r} (cosine {found[1]:.2f})")
-        return replace(q, target=renamed, query=q.query.replace(name, found[0]) if name in q.query else renamed)
+        return " ".join([*tint, found[0]])
+
+    def name_things(self, q: ParsedQuestion) -> ParsedQuestion:
+        """The listed things of a local question named as the captions name them."""
+        if not q.things:
+            return q
+        vocabulary = caption_stats(self.ctx.memory).vocabulary
+        things = [self._as_captions_say(t, vocabulary) for t in q.things]
+        return q if things == q.things else replace(q, things=things)
 
     def thing_supported(self, thing: str, hits: list[Candidate]) -> bool:
         """Does anything among ``hits`` support ``thing`` (:func:`.scoring.supported`)?"""

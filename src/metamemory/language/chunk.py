@@ -281,6 +281,11 @@ def _verb_before_object(toks: list[Token], i: int) -> bool:
         toks[i - 1].low in DETERMINERS or _nominal(toks[i - 1])
     ):
         return False
+    nxt = toks[i + 1] if i + 1 < len(toks) else None
+    if i > 0 and toks[i - 1].low == "to" and nxt is not None and nxt.kind == "word" and (
+        nxt.low in PREPOSITIONS or nxt.low in _PARTICLES or nxt.low in _OBJECT_PRONOUNS or _opens_object(nxt)
+    ):
+        return True  # "going to *crash* on a couch", "want to *grab* a snack": an infinitive with its argument
     j = i + 1
     while j < len(toks) and toks[j].low in _PARTICLES:
         j += 1

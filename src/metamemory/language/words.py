@@ -102,7 +102,7 @@ _QUOTES = str.maketrans(
 _CONTRACTIONS = [
     (re.compile(p, re.IGNORECASE), r)
     for p, r in (
-        (r"\b(what|where|who|how|there|here|it|that|which)'s\b", r"\1 is"),
+        (r"\b(what|where|who|how|there|here|it|that|which|this|one|everything|nothing)'s\b", r"\1 is"),
         (r"\b(what|where|who|how|there|they|we|you)'re\b", r"\1 are"),
         (r"\bi'm\b", "I am"),
         (r"\b(i|we|you|they)'ve\b", r"\1 have"),

@@ -85,7 +85,7 @@ _NEAR_RULES: list[tuple[str, re.Pattern[str]]] = [
     (
         "landmark",
         re.compile(
-            rf"\b{_ASIDE}(?:{NEAR}|by(?=\s+(?:(?:the\s+)?(?-i:[A-Z0-9])|[a-z]+\s+\d)))\s+(?P<landmark>{LM}){END}",
+            rf"\b{_ASIDE}(?:{NEAR}|by(?=\s+(?:(?:the\s+)?(?-i:[A-Z0-9])|[a-z]+\s+\d|the\s+sign\b)))\s+(?P<landmark>{LM}){END}",
             F,
         ),
     ),

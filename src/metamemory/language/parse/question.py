@@ -303,7 +303,8 @@ def parse_question(text: str) -> Question:
             found = Target(singular(own) if one_of else own)
     referred = False
     if vague(found):  # "My charger is on the red sofa. Where is it?": what the context talks about
-        named = antecedents([*context, q])
+        places = [m.text.lower() for m in named_places.mentions]  # where the asker is is no thing
+        named = [a for a in antecedents([*context, q]) if not any(a.lower().startswith(p) for p in places)]
         if named:
             # a specific first reading ("the grey ball") stands alone; otherwise the memory decides
             first = singular(named[0]) if one_of else named[0]
@@ -390,7 +391,9 @@ def parse_question(text: str) -> Question:
         direction=sp.direction,
         nearest=bool(sp.nearest),
         need=need,
-        alternatives=(things_for(need) if need else _serving(found.text)) + others,
+        # "I'm in the mood for a game of chess. Anywhere I could play?": the context says what for
+        alternatives=((things_for(need) or things_for(" ".join([need, *context]))) if need else _serving(found.text))
+        + others,
         query=query,
         target_kind=TargetKind(found.kind),
         phrases=candidates,

@@ -62,6 +62,10 @@ def structural_targets(q: str) -> list[str]:
         # after a first thing, a phrase in a locative ("a harp anywhere in the library") says where
         located = bool(out) and any(w in LOCATIVE for w in before[-2:]) and not set(before[-2:]) & WH_WORDS
         named = _named_thing(phrase.text, phrase.head)
+        if before[-3:-1] in (["this", "is"], ["that", "is"], ["it", "is"]) or before[-2:] in (
+            ["this", "is"], ["that", "is"], ["it", "is"]
+        ):
+            named = None  # "this is a weird ask", "it is no trouble": a predicate, no thing asked for
         after = tokens(low[at:])[:2] if i >= 0 else []
         if after[:1] == ["of"] and after[1:] and after[1] in WH_WORDS:
             named = None  # "lost track of where the key went", "an idea of where": no thing
