@@ -199,13 +199,20 @@ _CLOSED = STOP_WORDS | frozenset(["after", "before", "until", "once"])
 _NOT_NAMES = frozenset(["hey", "hi", "hello", "quick", "smoke", "help", "sorry", "thanks", "ok", "okay", "just"])
 
 
+#: the cues by their length in words, longest first: a dictionary look-up per length
+_CUE_LENGTHS = sorted({len(c) for c, _ in _CUES}, reverse=True)
+_CUE_ROLES = {c: r for c, r in reversed(_CUES)}
+
+
 def _cue_before(toks: list[_Tok], i: int) -> tuple[tuple[str, ...], Role] | None:
     """The governing words right before token ``i`` ("the" skipped), longest match first."""
     for k in (i, i - 1) if i > 0 and toks[i - 1].low == "the" else (i,):
-        for cue, role in _CUES:
-            n = len(cue)
-            if k - n >= 0 and tuple(t.low for t in toks[k - n : k]) == cue:
-                return cue, role
+        for n in _CUE_LENGTHS:
+            if k - n >= 0:
+                cue = tuple(t.low for t in toks[k - n : k])
+                role = _CUE_ROLES.get(cue)
+                if role is not None:
+                    return cue, role
     return None
 
 
