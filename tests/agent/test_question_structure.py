@@ -137,3 +137,11 @@ def test_a_chatty_list_of_no_things_is_no_place_question() -> None:
 def test_a_need_for_something_to_do_is_a_need() -> None:
     q = parse_question("I grazed my knee and need something to patch it up")
     assert q.target_kind.value == "need" and "first aid kit" in q.alternatives
+
+
+def test_a_caption_that_quotes_a_name_reads_a_sign_one_that_names_it_is_there() -> None:
+    from metamemory.agent.planner import _names_unquoted
+
+    assert _names_unquoted("This is the Boat House kitchen. A sign: 'Hall 9'.", "Boat House")
+    assert not _names_unquoted("A corridor. There is a sign saying 'Boat House'.", "Boat House")
+    assert not _names_unquoted('A corridor with a sign that says "Boat House"', "boat house")

@@ -391,10 +391,10 @@ def test_tags_come_from_the_documented_vocabulary(suite):
     assert all(q.kind not in q.tags for q in suite.questions), "a primary kind repeated as a tag"
 
 
-@pytest.mark.parametrize("name", ["dev_fresh.json", "dev_fresh2.json"])
+@pytest.mark.parametrize("name", ["dev_fresh.json", "dev_fresh2.json", "dev_fresh3.json"])
 def test_the_fresh_dev_sets_load_and_every_truth_holds_in_its_world(name):
     """The blind dev sets beside the suite (tuning data, like the dev half): valid files whose
-    truths resolve and whose bases hold in the dev worlds."""
+    truths resolve and whose bases hold in their worlds."""
     fresh = load_suite(HERE / name)
     assert fresh.kinds().get("absent", 0) >= 10
     for world_name, spec in fresh.worlds.items():
