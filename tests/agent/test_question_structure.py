@@ -145,3 +145,58 @@ def test_a_caption_that_quotes_a_name_reads_a_sign_one_that_names_it_is_there() 
     assert _names_unquoted("This is the Boat House kitchen. A sign: 'Hall 9'.", "Boat House")
     assert not _names_unquoted("A corridor. There is a sign saying 'Boat House'.", "Boat House")
     assert not _names_unquoted('A corridor with a sign that says "Boat House"', "boat house")
+
+
+@pytest.mark.parametrize(
+    "question,kind",
+    [
+        ("is the lamp in the north hall still there, where exactly", "position"),  # a where clause
+        ("Have you come across a kiosk anywhere near Hall 9?", "position"),  # whether one is: where
+        ("Did you see a kiosk?", "binary"),
+    ],
+)
+def test_a_clause_asking_where_makes_a_where_question(question: str, kind: str) -> None:
+    assert parse_question(question).kind == kind
+
+
+@pytest.mark.parametrize(
+    "question,target",
+    [
+        ("umbrella", "umbrella"),  # a greeting word is no prefix of a word ("um", "so", "hi")
+        ("sofa?", "sofa"),
+        ("I'd love to know where the kiosk is.", "kiosk"),  # the thing of the embedded question
+        ("I left a mug somewhere this morning. Have you come across it?", "mug"),
+        ("no hurry at all, but have you spotted a kiosk anywhere?", "kiosk"),  # "no hurry" asks nothing
+        ("Somebody left a scarf here, where is it?", "scarf"),  # the subject's verb ends its phrase
+        ("Which kiosk is right by the red lamp?", "kiosk"),
+    ],
+)
+def test_more_phrases_that_name_no_thing(question: str, target: str) -> None:
+    assert parse_question(question).target == target
+
+
+def test_a_place_word_with_a_relative_need_clause_is_a_need() -> None:
+    q = parse_question("Is there any quiet place where we could sit for a while?")
+    assert q.target_kind.value == "need" and q.need.startswith("sit")
+
+
+@pytest.mark.parametrize(
+    "question,start,end,landmark",
+    [
+        ("Hall 9 to Lab 7. Kiosk I'd pass?", "Hall 9", "Lab 7", None),  # a bare "A to B" sentence
+        ("After leaving Lab 7 heading for Hall 9, any kiosk on the way?", "Lab 7", "Hall 9", None),
+        ("There's smoke in meeting room 12! Where's the nearest mop?", "meeting room 12", None, None),
+        ("Hall 9's nearest kiosk - where?", None, None, "Hall 9"),
+    ],
+)
+def test_places_without_the_usual_wording(question, start, end, landmark) -> None:
+    q = parse_question(question)
+    assert (q.start, q.end, q.landmark) == (start, end, landmark)
+
+
+def test_things_listed_with_plus_signs_or_where_could_i_be() -> None:
+    q = parse_question("red lamp + blue kiosk + green mop in front of me. where is this")
+    assert (q.intent.value, q.things) == ("where_am_i", ["red lamp", "blue kiosk", "green mop"])
+    q = parse_question("I'm beside a red lamp, a kiosk and a mop - where could I be?")
+    assert q.intent.value == "where_am_i"
+    assert parse_question("Where would I be able to find a kiosk?").intent.value != "where_am_i"

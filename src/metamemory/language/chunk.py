@@ -159,6 +159,8 @@ def _body(toks: list[Token], i: int) -> int:
             break  # "the vending machine relative to Room 121"
         if asked and j > i and _clause_verb(tok, nxt, at_end=True):
             break
+        if j > i and toks[j - 1].low in _SUBJECTS and _after_subject(toks, j):
+            break  # "Someone *left* a guitar": the subject's verb
         if j > i and _reduced_relative(tok, nxt):
             break  # "a dog *running* around", "a cat hiding in the cafeteria"
         if j > i and inflected_verb(tok.low) and (nxt is None or nxt.kind == "punct" or nxt.low in _PARTICLES or nxt.low in PREPOSITIONS):
@@ -212,7 +214,9 @@ def _starts(toks: list[Token], i: int) -> bool:
     return _premodifier(toks[i], toks[i + 1] if i + 1 < len(toks) else None) and not _verb_at(toks, i + 1)
 
 
-_SUBJECTS = frozenset(["i", "you", "we", "they", "he", "she", "it", "there"])
+_SUBJECTS = frozenset(
+    ["i", "you", "we", "they", "he", "she", "it", "there", "someone", "somebody", "anyone", "anybody", "everyone"]
+)
 #: words that may stand between a subject and its verb
 _SUBJECT_FILLERS = frozenset(["last", "first", "just", "ever", "recently", "already", "once", "also", "have", "had"])
 

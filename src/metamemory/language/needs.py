@@ -35,6 +35,7 @@ NEEDS: tuple[tuple[frozenset[str], tuple[str, ...]], ...] = tuple(
         ("warm", "microwave"),
         ("warm food", "microwave"),
         ("keep cold", "refrigerator, fridge"),
+        ("chill", "refrigerator, fridge"),
         ("fridge", "refrigerator"),
         ("throw", "trash bin, recycling bin, garbage can"),
         ("trash", "trash bin, garbage can"),

@@ -89,6 +89,15 @@ _NEAR_RULES: list[tuple[str, re.Pattern[str]]] = [
             F,
         ),
     ),
+    # "which bench is right by the hydrant": "by" after a copula is locative
+    (
+        "landmark",
+        re.compile(
+            rf"\b(?:is|are|was|were)\s+(?:right\s+|just\s+|somewhere\s+|over\s+)?by\s+"
+            rf"(?P<landmark>{LM}){END}",
+            F,
+        ),
+    ),
     # "From the library, where is ...": a route clause would have taken "from A to B" already
     ("start", re.compile(rf"^(?:starting\s+)?from\s+(?P<landmark>{LM})\s*,", F)),
     # "I'm in Room 423. Where is ...": only a named place ("the ...", a capital, a number)

@@ -37,7 +37,7 @@ SELF = re.compile(
 #: a colour word or shade, as a regex alternation built from the lexicon
 COLOURS = "|".join(sorted(LEXICON_COLOURS | COLOUR_SHADES, key=lambda w: (-len(w), w)))
 POLITE = re.compile(
-    r"^(?:(?:hey|hi|hello|ok|okay|excuse\s+me|sorry|um+|uh+|well|so|oh)(?:\s+(?:robot|there))?\s*[,!.]?\s*"
+    r"^(?:(?:hey|hi|hello|ok|okay|excuse\s+me|sorry|um+|uh+|well|so|oh)\b(?:\s+(?:robot|there))?\s*[,!.]?\s*"
     r"|robot\s*[,:]\s*|please\s*,?\s*|so\s*,?\s+|and\s+|but\s+|now\s*,\s*|also\s*,?\s+)+",
     F,
 )
@@ -116,7 +116,7 @@ def split_list(s: str) -> list[str]:
     s = re.sub(rf"\b({COLOURS})\s+and\s+({COLOURS})\b", "\\1\0and\0\\2", s, flags=F)
     parts = re.split(
         r"\s*,\s*(?:and\s+|as\s+well\s+as\s+|plus\s+|along\s+with\s+)?"
-        r"|\s+(?:and|as\s+well\s+as|plus|along\s+with|together\s+with|&)\s+",
+        r"|\s+(?:and|as\s+well\s+as|plus|along\s+with|together\s+with|&|\+)\s+|\s*\+\s*",
         s,
         flags=F,
     )

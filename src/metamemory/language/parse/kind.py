@@ -89,6 +89,12 @@ _LEADS: list[tuple[Kind, re.Pattern[str]]] = [
 ]
 #: a place asked for inside a yes/no question: "Have you seen it anywhere?"
 _SOMEWHERE = re.compile(r"\b(?:anywhere|somewhere|someplace)\b", F)
+#: "have you seen / come across / spotted X": whether the memory holds one is where it is
+_COME_ACROSS = re.compile(
+    r"(?:have|has)\s+(?:you|anyone)\s+(?:ever\s+|already\s+|by\s+any\s+chance\s+)?"
+    r"(?:seen|spotted|noticed|found|come\s+across|run\s+into|passed)\b",
+    F,
+)
 #: "A or B?" (not "or not"): the answer names one of them
 _ALTERNATIVE = re.compile(r"\s(?:or|or\s+else)\s+(?!not\b)\w", F)
 #: "can I <verb> here / on this road": asks about the place the asker is at, not where to go
@@ -151,7 +157,7 @@ _ASKING_WHEN = re.compile(rf"^(?:when|(?:at\s+)?what\s+time|since\s+when)\s+{_AU
 
 def _binary(s: str) -> str:
     """A question opened by an auxiliary: yes/no, unless it asks where or which."""
-    if _SOMEWHERE.search(s):
+    if _SOMEWHERE.search(s) or _COME_ACROSS.match(s):
         return POSITION
     if _ALTERNATIVE.search(s):
         return TEXT
@@ -174,10 +180,12 @@ def question_sentence(text: str) -> tuple[Kind, str]:
     norm = normalise(stated_times(text).text)
     parts = sentences(norm) or [norm]
     for s in reversed(parts):
-        for clause in _clauses(strip_punct(s)):
-            kind = _lead(clause)
-            if kind is not None:
-                return kind, s
+        kinds = [k for clause in _clauses(strip_punct(s)) if (k := _lead(clause)) is not None]
+        if kinds:
+            # "is the sofa still there, where exactly?": a clause asking where makes it a where question
+            if kinds[0] == BINARY and POSITION in kinds[1:]:
+                return POSITION, s
+            return kinds[0], s
     return POSITION, parts[-1] if parts else norm
 
 

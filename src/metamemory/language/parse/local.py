@@ -12,6 +12,7 @@ _WHERE_AM_I = re.compile(
     # "where am I", "where on campus am I", "where exactly are we now"
     r"\b(?:where(?:\s+(?!is\b|are\b|was\b|can\b|could\b|do\b|did\b|i\b|we\b|you\b)[\w-]+){0,3}?\s+(?:am\s+i|are\s+we)\b"
     r"(?:\s+(?:now|right\s+now|currently|standing|located))?"
+    r"|where\s+(?:could|might|would|can|may)\s+(?:i|we)\s+(?:possibly\s+)?be(?=\s*(?:[?.!,;]|$|now\b|right\s+now\b))"
     r"|where\s+(?:are\s+we|is\s+this(?:\s+place)?)"
     r"|(?:(?:can|could|would|will)\s+you\s+|do\s+you\s+|please\s+)?"
     r"(?:tell\s+me|know|figure\s+out|guess|find\s+out|work\s+out)\s+where\s+(?:i\s+am|we\s+are)"

@@ -170,11 +170,19 @@ def _names(toks: list[_Tok], lower: bool) -> list[tuple[int, int]]:
             i = j  # "Standing in ...", "Currently ...": a sentence's first word, no name
             continue
         lower_next = j < len(toks) and toks[j].word and not toks[j].capital
-        if sentence_start and single and lower_next and not _cue_before(toks, i):
+        leads_on = j < len(toks) and (toks[j].low in ("to", "towards", "toward", "->", "→") or _superlative(toks[j].low))
+        if sentence_start and single and lower_next and not leads_on and not _cue_before(toks, i):
             i = j  # a capitalised first word before lower case is a name only where a cue governs it
             continue
         out.append((i, j))
         i = j
+    for i in range(len(toks) - 1):  # a lower-case noun and its number: "meeting room 635"
+        if toks[i].word and not toks[i].capital and toks[i + 1].text[:1].isdigit() and toks[i].low in _NUMBERED:
+            k = i
+            while k > 0 and i - k < 2 and toks[k - 1].word and toks[k - 1].low not in STOP_WORDS:
+                k -= 1  # its modifiers: "meeting room 635"
+            if not any(a <= i < b for a, b in out):
+                out.append((k, i + 2))
     if lower:
         for i, t in enumerate(toks):
             if t.word and not t.capital and _cue_before(toks, i) is not None:
@@ -191,6 +199,9 @@ def _names(toks: list[_Tok], lower: bool) -> list[tuple[int, int]]:
                     out.append((j, k))
     return sorted(out)
 
+
+#: nouns that a number names in lower case: "room 635", "gate 3"
+_NUMBERED = frozenset(["room", "rm", "hall", "lab", "office", "gate", "building", "bldg", "floor", "suite", "wing", "lot"])
 
 #: closed-class words: a capitalised one opens a sentence, it does not start a name
 _CLOSED = STOP_WORDS | frozenset(["after", "before", "until", "once"])
@@ -314,6 +325,8 @@ def _fuller(value: str | None, places: PlaceReading) -> str | None:
         if f" {low} " in f" {name} ":  # cut short
             return m.text
         extra = low[: -len(name)].split() if low.endswith(" " + name) else []
+        if not extra and low.startswith(name + " "):
+            extra = low[len(name) :].split()  # "Cafeteria heading": a word of the clause after it
         if extra and all(_cue_word(w) for w in extra):  # a governing word taken in
             return m.text
     return value

@@ -299,7 +299,8 @@ def parse_question(text: str) -> Question:
     one_of = re.search(r"\b(?:which|one)\b", parts[qi], re.I) is not None
     if found is None and not has_lead(q):  # a fragment without a lead ("closest tree"): its phrase
         own = fallback(q)
-        if own and not vague(Target(own)):
+        named = {head_of(c) for c in structural_targets(q)}
+        if own and not vague(Target(own)) and head_of(own) in named:  # a thing, not "have you come across it"
             found = Target(singular(own) if one_of else own)
     referred = False
     if vague(found):  # "My charger is on the red sofa. Where is it?": what the context talks about

@@ -66,6 +66,8 @@ def structural_targets(q: str) -> list[str]:
             ["this", "is"], ["that", "is"], ["it", "is"]
         ):
             named = None  # "this is a weird ask", "it is no trouble": a predicate, no thing asked for
+        if before[-1:] == ["no"]:
+            named = None  # "no rush", "no worries": nothing asked for
         after = tokens(low[at:])[:2] if i >= 0 else []
         if after[:1] == ["of"] and after[1:] and after[1] in WH_WORDS:
             named = None  # "lost track of where the key went", "an idea of where": no thing

@@ -148,6 +148,8 @@ _VAGUE_NEED = re.compile(
     r"find\s+(?:it|one|them)|look\s+for\s+(?:it|one|them)|get\s+(?:it|one|them)|)$",
     F,
 )
+#: a need that is to know where something is: "know where", "find out where", "check if"
+_KNOWING = re.compile(r"^(?:know|find\s+out|learn|check|see|figure\s+out)\s+(?:where|if|whether)\s+(?P<rest>.+)$", F)
 _POSSESSIVE = re.compile(r"\b(?:my|our|your)\s+", F)
 _DURATION = (
     r"(?:for|until|till|during)\s+(?:a|an|the|some|\d+|one|two|three|few|twenty|thirty|ten|fifteen|half|"
@@ -276,7 +278,12 @@ def _target_at(s: str) -> Target | None:
         phrase = noun_phrase(rest)
         if phrase is None:
             return None
-        infinitive = re.match(rf"^(?:(?:a|an|the|some)\s+)?(?:[\w-]+\s+)?(?:{_PLACES})\s+to\s+(?P<need>.+)", rest, F)
+        infinitive = re.match(
+            rf"^(?:(?:a|an|the|some|any)\s+)?(?:[\w-]+\s+)?(?:{_PLACES})\s+"
+            rf"(?:to|where\s+(?:i|we|one|you)\s+(?:can|could|might|may)|for\s+(?:me|us)\s+to)\s+(?P<need>.+)",
+            rest,
+            F,
+        )
         if infinitive and phrase.text.split(" ")[-1].lower() in PLACE_WORDS:  # "a good place to sit"
             need = _NEED_TAIL.sub("", clean_np(_POSSESSIVE.sub("", infinitive.group("need"))))
             return Target(f"place to {need}", NEED, need=need) if need else None
@@ -287,6 +294,10 @@ def _target_at(s: str) -> Target | None:
     need = _NEED_TAIL.sub("", clean_np(_NEED_TAIL.sub("", _POSSESSIVE.sub("", m.group("need").strip()))))
     if _VAGUE_NEED.match(need):
         return None
+    known = _KNOWING.match(need)
+    if known:  # "I want to know where the hydrant is": the thing of the embedded question
+        phrase = noun_phrase(known.group("rest"))
+        return Target(phrase.text, FIND, context=phrase.context) if phrase is not None else None
     # "grab a snack from a vending machine", "refill my bottle at a water dispenser": the thing the
     # need is met at (or with) is named
     named = re.search(
