@@ -200,3 +200,9 @@ def test_things_listed_with_plus_signs_or_where_could_i_be() -> None:
     q = parse_question("I'm beside a red lamp, a kiosk and a mop - where could I be?")
     assert q.intent.value == "where_am_i"
     assert parse_question("Where would I be able to find a kiosk?").intent.value != "where_am_i"
+
+
+def test_what_a_subject_has_is_asked_for_and_a_named_subject_holds_it() -> None:
+    q = parse_question("Does the Music Wing have a kiosk, and where is it?")
+    assert (q.target, q.landmark) == ("kiosk", "Music Wing")
+    assert parse_question("Does this campus have a harp anywhere?").target == "harp"

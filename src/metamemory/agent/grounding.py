@@ -110,6 +110,8 @@ class Grounding:
         names = []
         for c in self.lookup(name, k=8):
             for phrase in noun_phrases(c.caption):
+                if any(w[:1].isupper() for w in phrase.text.split(" ")):
+                    continue  # a name ("Student Center") is a place, no other word for a thing
                 kept = " ".join(w for w in phrase.text.split(" ") if not colour(w.lower())).lower()
                 if kept and _grounded(kept, vocabulary):
                     names.append(kept)

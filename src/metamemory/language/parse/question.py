@@ -23,6 +23,7 @@ from enum import Enum, StrEnum
 from typing import Any
 
 from ...errors import MetamemoryError
+from ..chunk import noun_phrase
 from ..needs import things_for
 from ..words import COLOURS, normalise, tokens
 from .clauses import Spatial, on_the_way, place_in, place_of, route, spatial
@@ -146,6 +147,14 @@ ParsedQuestion = Question
 
 _NAMED_PLACE = re.compile(
     r"\b(?:in|at|inside|out\s+of|from)\s+(?:the\s+)?(?P<name>(?-i:[A-Z])[\w-]*(?:\s+(?:(?-i:[A-Z])[\w-]*|\d+))*)", re.IGNORECASE
+)
+
+
+#: "does X have Y", "is there a Y that X has": X holds Y
+_HOLDS = re.compile(
+    r"^(?:does|do|did|will|would)\s+(?P<place>(?:(?:the|this|that|your|our|a|an|any)\s+)?[\w' -]+?)\s+"
+    r"(?:have|has|had|contain|hold|include|keep)\s+(?P<thing>.+)$",
+    re.IGNORECASE,
 )
 
 
@@ -310,6 +319,13 @@ def parse_question(text: str) -> Question:
             # a specific first reading ("the grey ball") stands alone; otherwise the memory decides
             first = singular(named[0]) if one_of else named[0]
             found, others, referred = Target(first), [] if _specific(named[0]) else named[1:3], True
+    held = _HOLDS.match(strip_punct(q))
+    if held and found is not None and found.kind == FIND and head_of(found.text) == head_of(held.group("place")):
+        # "Does this campus have a piano anywhere?": the subject holds, the object is asked for
+        thing = noun_phrase(held.group("thing"))
+        if thing is not None:
+            found = Target(thing.text, FIND, context=found.context)
+            sp.landmark = sp.landmark or place_of("in " + held.group("place"))  # a named place holds it
     candidates = structural_targets(q)
     if not candidates:  # the clauses took every thing named: those the whole sentence names but as places
         places = {x.lower() for x in (start, end, sp.landmark, sp.start) if x}
