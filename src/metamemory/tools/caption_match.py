@@ -398,9 +398,10 @@ def _near_words(content: list[str], parsed: list[_Caption], embedder: Embedder) 
     return {w: {words[j] for j in np.flatnonzero(sims[i] >= WORD_SIM)} for i, w in enumerate(wanted)}
 
 
-#: a thing's name and a caption's name for it mean the same thing from this cosine on ("couch" and
-#: "sofa" 0.86, "bookcase" and "bookshelf" 0.71; "motorcycle" and "car" 0.58 do not; all-MiniLM-L6-v2)
-SYNONYM_SIM = 0.65
+#: a thing's name and a caption's name for it mean the same thing from this cosine on (all-MiniLM-L6-v2,
+#: dev pairs: "couch"/"sofa" 0.86, "trash can"/"trash bin" 0.72, "bookcase"/"bookshelf" 0.71 do;
+#: "fire truck"/"fire extinguisher" 0.66, "motorcycle"/"car" 0.58 do not)
+SYNONYM_SIM = 0.70
 
 
 def nearest_name(name: str, names: Sequence[str], embedder: Embedder) -> tuple[str, float] | None:
