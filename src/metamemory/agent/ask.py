@@ -38,6 +38,7 @@ from ..types import (
     TimeValue,
     recording_of,
 )
+from ..validate import check_point
 from .final_answer import FinalValue
 from .localizing import landmark_finder, localize_answer
 from .planner import RulePlanner
@@ -115,6 +116,7 @@ def answer_question(
     standing = None
     parsed = None
     question_parse = parse_question(asked)  # the one parse of the question: every step below reads it
+    _check_stated(question_parse)
     if llm is not None and planner != "rules":
         result = _run_agent(
             ctx, question, llm, vlm, tools, at, now, max_steps, max_model_calls,
@@ -410,7 +412,8 @@ def route_start(
     if at is not None:
         start = RouteStart(float(at[0]), float(at[1]), "at")
     elif parsed.at is not None:
-        start = RouteStart(float(parsed.at[0]), float(parsed.at[1]), "question")
+        x, y = _check_stated(parsed)
+        start = RouteStart(x, y, "question")
     elif parsed.start:
         xy = (landmarks or {}).get("start")
         if xy is None and landmarks is None:
@@ -435,6 +438,13 @@ def route_start(
             "the route starts there",
         )
     return start
+
+
+def _check_stated(parsed: ParsedQuestion) -> tuple[float, float]:
+    """The position stated in the question, refused (InvalidValueError) when no map can hold it."""
+    if parsed.at is None:
+        return (math.nan, math.nan)
+    return check_point(parsed.at[0], parsed.at[1], "the position stated in the question,")
 
 
 def _validate(ctx: ToolContext, x: float, y: float) -> str | None:

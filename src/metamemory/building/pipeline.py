@@ -41,6 +41,7 @@ from ..errors import MetamemoryError, UnreadableFrameError
 from ..memory_dir import IMAGES_DIR, SHARED_TEMPORARY_AGE
 from ..tile_views import write_views
 from ..types import MemoryRecord, Segment
+from ..validate import InvalidValueError, check_caption, check_segment
 from .consolidate import Decision
 from .consolidate import consolidate as consolidation
 from .resume import BuildPlan, check_origin, plan_build
@@ -83,6 +84,12 @@ class BuildStats:
     depth_segments: int = 0
     #: idle segments merged into their stretch's kept last segment: neither captioned nor stored
     consolidated: int = 0
+    #: segments (or captions-file entries) whose values no memory can hold: left out, like
+    #: unreadable frames (see metamemory.validate); the first reason is kept
+    rejected_segments: int = 0
+    first_rejection: str = ""
+    #: captions cut to metamemory.validate.MAX_CAPTION_CHARS
+    captions_cut: int = 0
     timings: dict[str, float] = field(
         default_factory=lambda: {"tile": 0.0, "caption": 0.0, "embed": 0.0, "store": 0.0}
     )
@@ -213,9 +220,24 @@ def build_memory(
         if not caption or not caption.strip():
             error = f"{segment.id}: {vlm.name} returned an empty caption"
             return _Prepared(segment, start, "", relative, unreadable, error=error, model_error=True)
+        caption, cut = check_caption(caption, segment.id)
+        stats.captions_cut += cut
         return _Prepared(segment, start, caption, relative, unreadable)
 
-    segments = recording.segments(seconds)
+    def admissible(segment: Segment) -> bool:
+        """Whether the segment's values can be stored; a rejected one is counted, not stored."""
+        try:
+            stats.captions_cut += check_segment(segment)
+        except InvalidValueError as exc:
+            stats.rejected_segments += 1
+            stats.first_rejection = stats.first_rejection or str(exc)
+            return False
+        return True
+
+    stats.rejected_segments = len(recording.rejected)  # left out by the reader itself
+    stats.first_rejection = recording.rejected[0] if recording.rejected else ""
+    stats.captions_cut = recording.captions_cut
+    segments = (s for s in recording.segments(seconds) if admissible(s))
     first = next(segments, None)
     if first is not None:  # before anything is stored or recorded
         check_origin(plan, recording, memory, first.start_time)
@@ -283,6 +305,15 @@ def build_memory(
             facts["consolidated"] = merged_total
         # `exhausted` is False when an exception escaped: then the build is not complete either
         memory.finish_recording(recording.id, total, exhausted and stats.complete, **facts)
+    if stats.rejected_segments:
+        log.info(
+            "%s: %d segment(s) left out: their values cannot be stored (first: %s)",
+            recording.path,
+            stats.rejected_segments,
+            stats.first_rejection,
+        )
+    if stats.captions_cut:
+        log.info("%s: %d caption(s) too long, cut", recording.path, stats.captions_cut)
     if stats.unreadable_frames:
         warnings.warn(
             f"{recording.path}: {stats.unreadable_frames} unreadable frame(s) skipped"

@@ -16,6 +16,7 @@ from typing import Any
 
 from ..errors import MetamemoryError
 from ..replies import MAX_MODEL_CALLS, failure_json, no_route_message, route_json
+from ..validate import InvalidValueError, check_point
 from .common import add_backend_flags, backend_settings, check_backend_limits, log, positive_int
 from .terminal import terminal_safe
 
@@ -32,7 +33,10 @@ def _xy(text: str) -> tuple[float, float]:
         parts = []
     if len(parts) not in (2, 3):
         raise argparse.ArgumentTypeError(f"expected X,Y (metres), e.g. 12.5,-3, got {text!r}")
-    return parts[0], parts[1]
+    try:
+        return check_point(parts[0], parts[1], "position")
+    except InvalidValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _now(text: str) -> Any:

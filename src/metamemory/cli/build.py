@@ -149,6 +149,13 @@ def cmd_build(args: argparse.Namespace) -> int:
         f"{state}: {stats.added} segments added, {stats.already_stored} already stored, "
         f"{stats.consolidated} idle consolidated, {stats.unreadable_frames} unreadable frames, {total} memories in {memdir} ({stats.seconds:.1f} s)"
     )
+    if stats.rejected_segments:
+        print(
+            f"rejected: {stats.rejected_segments} segments left out, their values cannot be stored "
+            f"(first: {stats.first_rejection})"
+        )
+    if stats.captions_cut:
+        print(f"cut: {stats.captions_cut} captions longer than the limit were cut")
     if stats.depth_segments:
         print(f"depth: kept for {stats.depth_segments} of the added segments (things are localised from it)")
     if stats.interrupted:

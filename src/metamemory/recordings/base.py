@@ -34,6 +34,11 @@ class Recording:
         self.id = recording_id
         #: frames that could not be decoded (counted by whoever decodes them)
         self.skipped_frames = 0
+        #: why entries were left out when read (values outside what a memory holds, see
+        #: :mod:`metamemory.validate`); the build counts and reports them like unreadable frames
+        self.rejected: list[str] = []
+        #: captions cut to :data:`metamemory.validate.MAX_CAPTION_CHARS` when read
+        self.captions_cut = 0
 
     def frames(self) -> Iterator[Frame]:
         raise NotImplementedError

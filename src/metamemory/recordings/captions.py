@@ -13,7 +13,6 @@ list under ``"segments"``. Entries become one segment each, sorted by time.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -21,44 +20,57 @@ from typing import Any
 from .. import jsonio
 from ..errors import RecordingError
 from ..types import Frame, Segment
+from ..validate import InvalidValueError, check_caption, check_position, check_span, check_time, check_yaw
 from .base import Recording
 from .poses import content_id
 
 
-def _number(entry: dict[str, Any], key: str, where: str, default: float | None = None) -> float:
+def _number(entry: dict[str, Any], key: str, where: str, default: float | None = None) -> Any:
     value = entry.get(key, default)
     if value is None:
         raise RecordingError(f"{where}: missing field {key!r}.")
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise RecordingError(f"{where}: field {key!r} must be a finite number, got {value!r}.")
-    return float(value)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise RecordingError(f"{where}: field {key!r} must be a finite number, got {value!r:.40}.")
+    return value
 
 
-def parse_entry(entry: Any, where: str) -> tuple[float, float, float, tuple[float, float, float], float, str]:
-    """``(time, start, end, position, yaw, caption)`` of one entry, or a RecordingError naming it."""
+def parse_entry(
+    entry: Any, where: str, cuts: list[str] | None = None
+) -> tuple[float, float, float, tuple[float, float, float], float, str]:
+    """``(time, start, end, position, yaw, caption)`` of one entry, or a RecordingError naming it.
+
+    Values are checked by :mod:`metamemory.validate` (an out-of-range one raises its
+    :class:`~metamemory.validate.InvalidValueError`); a caption too long is cut and ``where``
+    appended to ``cuts``."""
     if not isinstance(entry, dict):
         raise RecordingError(
             f"{where}: expected an object with caption, time and position, got {type(entry).__name__}."
         )
     caption = entry.get("caption")
     if not isinstance(caption, str) or not caption.strip():
-        raise RecordingError(f"{where}: field 'caption' must be a non-empty string, got {caption!r}.")
-    t = _number(entry, "time", where)
-    start = _number(entry, "start_time", where, t)
-    end = _number(entry, "end_time", where, t)
-    if end < start:
-        raise RecordingError(f"{where}: end_time {end} is before start_time {start}.")
+        raise RecordingError(f"{where}: field 'caption' must be a non-empty string, got {caption!r:.60}.")
+    raw_t = _number(entry, "time", where)
+    raw_start = _number(entry, "start_time", where, raw_t)
+    raw_end = _number(entry, "end_time", where, raw_t)
     pos = entry.get("position")
     if (
         not isinstance(pos, list | tuple)
         or len(pos) not in (2, 3)
-        or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) for v in pos)
+        or any(isinstance(v, bool) or not isinstance(v, int | float) for v in pos)
     ):
-        raise RecordingError(f"{where}: field 'position' must be [x, y] or [x, y, z] numbers, got {pos!r}.")
-    xyz = (float(pos[0]), float(pos[1]), float(pos[2]) if len(pos) == 3 else 0.0)
+        raise RecordingError(f"{where}: field 'position' must be [x, y] or [x, y, z] numbers, got {pos!r:.60}.")
     yaw_key = "yaw" if "yaw" in entry else "theta"
-    yaw = _number(entry, yaw_key, where, 0.0)
-    return t, start, end, xyz, yaw, caption.strip()
+    raw_yaw = _number(entry, yaw_key, where, 0.0)
+    if raw_end < raw_start:
+        raise RecordingError(f"{where}: end_time {raw_end} is before start_time {raw_start}.")
+    t = check_time(raw_t, f"{where} time")
+    start, end = check_span(raw_start, raw_end, where)
+    xyz = check_position(pos, f"{where} position")
+    yaw = check_yaw(raw_yaw, where)
+    text, cut = check_caption(caption, where)
+    if cut and cuts is not None:
+        cuts.append(where)
+    return t, start, end, xyz, yaw, text
 
 
 class CaptionsRecording(Recording):
@@ -83,9 +95,18 @@ class CaptionsRecording(Recording):
             )
         if not doc:
             raise RecordingError(f"{path}: the captions file has no entries.")
-        entries = [parse_entry(e, f"{path} (entry {i})") for i, e in enumerate(doc)]
+        entries, rejected, cuts = [], [], []
+        for i, e in enumerate(doc):
+            try:
+                entries.append(parse_entry(e, f"{path} (entry {i})", cuts))
+            except InvalidValueError as exc:  # a value no memory can hold: left out, counted
+                rejected.append(str(exc))
+        if not entries:
+            raise RecordingError(f"{rejected[0]}; no entry of the captions file can be stored.")
         self._entries = sorted(entries, key=lambda e: (e[0], e[1]))
         super().__init__(path, content_id(path.stem, [data]))
+        self.rejected = rejected
+        self.captions_cut = len(cuts)
 
     def __len__(self) -> int:
         return len(self._entries)

@@ -42,6 +42,7 @@ from starlette.types import ASGIApp
 
 from ..errors import MetamemoryError
 from ..redact import scrub
+from ..validate import InvalidValueError, check_point
 from . import queries
 from .errors import InvalidRequestError, ServiceError
 from .frames import MAX_FRAMES_PER_UPLOAD, POSES_PART
@@ -179,7 +180,10 @@ async def answer_or_drop(future: Future[Any], connection: Request) -> Any:
 
 def _point(text: str, field: str) -> tuple[float, float]:
     x, y = queries.parse_numbers(text, 2, field, "12.5,-3")
-    return x, y
+    try:
+        return check_point(x, y, f"query parameter {field!r}")
+    except InvalidValueError as exc:
+        raise InvalidRequestError(str(exc), field=field) from None
 
 
 def create_app(

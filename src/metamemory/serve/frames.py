@@ -32,12 +32,14 @@ import re
 import shutil
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..errors import RecordingError
 from ..recordings.base import CAMERA_DIR, ODOMETRY_FILE
+from ..validate import InvalidValueError, check_coordinate, check_time, check_yaw
 from .errors import InvalidRequestError
 
 #: the spool folder inside the memory directory
@@ -70,10 +72,14 @@ class Upload:
         return f"upload-{h.hexdigest()[:12]}"
 
 
-def _number(value: Any, where: str) -> float:
+def _number(value: Any, where: str, check: Callable[[Any, str], float] = check_yaw) -> float:
+    """A finite number that passes ``check`` (a :mod:`metamemory.validate` bound), or a 422."""
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise InvalidRequestError(f"field {where!r} must be a finite number, got {value!r:.40}", field=where)
-    return float(value)
+    try:
+        return check(value, f"field {where!r}")
+    except InvalidValueError as exc:
+        raise InvalidRequestError(str(exc), field=where) from None
 
 
 def poses_text(raw: str) -> str:
@@ -106,14 +112,14 @@ def poses_text(raw: str) -> str:
                 f"field {where!r}: unknown field(s) {sorted(unknown)[:5]}; a pose has time, position, yaw",
                 field=f"{where}.{sorted(unknown)[0]}",
             )
-        t = _number(pose.get("time"), f"{where}.time")
+        t = _number(pose.get("time"), f"{where}.time", check_time)
         position = pose.get("position")
         if not isinstance(position, list) or len(position) not in (2, 3):
             raise InvalidRequestError(
                 f"field '{where}.position' must be [x, y] or [x, y, z], got {position!r:.40}",
                 field=f"{where}.position",
             )
-        xyz = [_number(v, f"{where}.position[{k}]") for k, v in enumerate(position)] + [0.0]
+        xyz = [_number(v, f"{where}.position[{k}]", check_coordinate) for k, v in enumerate(position)] + [0.0]
         if ("yaw" in pose) != with_yaw:
             raise InvalidRequestError(
                 f"field '{where}.yaw': give a yaw on every pose or on none", field=f"{where}.yaw"
