@@ -283,8 +283,9 @@ class MemoryDir:
         count = self.store.count()
         if self._topomap is None or count != self._topomap_count:
             from .topomap import TopoMap
+            from .validate import mappable
 
-            ids, xyz, times = self.store.positions()
+            ids, xyz, times = mappable(*self.store.positions())
             recordings = [recording_of(i) for i in ids]
             self._topomap = TopoMap.load_or_build(self.root / TOPOMAP_FILE, ids, xyz, times, recordings)
             self._topomap_count = count
@@ -296,7 +297,9 @@ class MemoryDir:
 
     def last_position(self) -> tuple[float, float] | None:
         """Where the recording ended (the robot's last stored pose), or None for an empty memory."""
-        ids, xyz, _ = self.store.positions()
+        from .validate import mappable
+
+        ids, xyz, _ = mappable(*self.store.positions())  # a pose no map holds is no place to start
         return (float(xyz[-1, 0]), float(xyz[-1, 1])) if len(ids) else None
 
     # ---- recordings -----------------------------------------------------------------------
@@ -446,3 +449,4 @@ class MemoryDir:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+

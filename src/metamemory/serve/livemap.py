@@ -62,9 +62,11 @@ class LiveTopoMap:
                 self._count = self._map.n
                 if self._count == count:
                     return self._map
-            ids, xyz, times = store.positions()
+            from ..validate import mappable
+
+            ids, xyz, times = mappable(*store.positions())  # a row no map can hold stays out
             self._map = self._grown(self._map, ids, xyz, times)
-            self._count = len(ids)
+            self._count = count
             self._dirty = True
             return self._map
 
@@ -73,6 +75,8 @@ class LiveTopoMap:
 
         known = self._known
         new = [k for k, i in enumerate(ids) if i not in known]
+        if not new and len(known) == len(ids):  # the same memories (rows left out of the map aside)
+            return old
         if new and len(known) + len(new) == len(ids):  # only grown: extend a copy by the new ones
             rows = np.asarray(new, dtype=np.intp)
             new_ids = [ids[k] for k in new]

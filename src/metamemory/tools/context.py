@@ -88,15 +88,37 @@ def _compute_stats(captions: list[str]) -> CaptionStats:
 
 
 def _load_stats(path: Path, count: int) -> CaptionStats | None:
+    """The saved statistics when they are of ``count`` captions and sound; None otherwise (absent,
+    stale, or damaged: then they are computed again, a damaged file with a warning)."""
     import json
+    import logging
+    import math
 
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-        if data.get("count") == count:
-            return CaptionStats(dict(data["idf"]), dict(data["vocabulary"]))
-    except (OSError, ValueError, KeyError, TypeError):
-        pass  # absent, stale or damaged: computed again
-    return None
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as exc:
+        logging.getLogger(__name__).warning("%s is unreadable (%s); computing it again", path, exc)
+        return None
+    if not isinstance(data, dict) or data.get("count") != count:
+        return None
+    idf, vocabulary = data.get("idf"), data.get("vocabulary")
+    sound = (
+        isinstance(idf, dict)
+        and isinstance(vocabulary, dict)
+        and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
+            for v in idf.values()
+        )
+        and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in vocabulary.values())
+    )
+    if not sound:
+        logging.getLogger(__name__).warning(
+            "%s holds values that are not word statistics; computing it again", path
+        )
+        return None
+    return CaptionStats({str(k): float(v) for k, v in idf.items()}, dict(vocabulary))
 
 
 def _save_stats(path: Path, count: int, stats: CaptionStats) -> None:

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..atomic import atomic_file
+from ..validate import world_bound
 from .base import TopoMapError, validate
 from .graph import check_params
 
@@ -97,7 +98,27 @@ def load(cls: type[TopoMap], path: str | os.PathLike[str]) -> TopoMap:
         raise TopoMapError(f"{path}: unreadable topological map ({e}); delete it to rebuild") from e
     if xy.shape != (n, 2) or knn.shape != (n, max_neighbors) or times.shape != (n,) or rec.shape != (n,):
         raise TopoMapError(f"{path}: inconsistent topological map arrays; delete it to rebuild")
+    if not _sound(tm, n):
+        raise TopoMapError(f"{path}: the topological map holds non-finite or out-of-range values")
     return tm
+
+
+def _sound(tm: TopoMap, n: int) -> bool:
+    """Whether a loaded map's numbers are ones a built map could hold (finite positions, times and
+    distances; neighbour and edge indices inside the map)."""
+    g = tm.graph
+    bound = world_bound()
+    with np.errstate(all="ignore"):
+        return bool(
+            np.isfinite(tm._xy).all()
+            and (np.abs(tm._xy) <= bound).all()
+            and np.isfinite(tm._times).all()
+            and np.isfinite(g.data).all()
+            and (g.data >= 0).all()
+            and (g.indices.size == 0 or (g.indices.min() >= 0 and g.indices.max() < n))
+            and (tm._knn.size == 0 or (tm._knn.min() >= -1 and tm._knn.max() < n))
+            and np.isfinite([tm.link_radius, tm.max_step]).all()
+        )
 
 
 def load_or_build(
@@ -121,6 +142,9 @@ def load_or_build(
             cached = cls.load(cache_path)
         except TopoMapError as e:
             log.warning("%s; rebuilding the topological map", e)
+            cached = None
+        except Exception as e:  # a derived file never bricks a memory: whatever it holds, rebuild
+            log.warning("%s: cannot use the topological map (%s); rebuilding it", cache_path, e)
             cached = None
         if cached is not None and (cached.link_radius, cached.max_neighbors, cached.max_step) == params:
             m = cached.n
