@@ -13,12 +13,21 @@ Two guards, both cheap:
 
 Values shorter than :data:`MIN_SECRET_LENGTH` are not registered: masking a two-letter "key"
 would garble ordinary text, and no real key is that short.
+
+:func:`scrub` also masks what is a credential by its shape, registered or not: the token after
+``Bearer`` (an endpoint that echoes the request's ``Authorization`` header, whichever key it was
+sent) and the value of an ``api_key`` / ``x-api-key`` field. Every outgoing path calls it at one
+boundary: the CLI's stdout and stderr (:class:`ScrubbingStream`, installed by ``main``), the HTTP
+server's JSON replies, the MCP server's tool results and errors, and every log record.
 """
 
 from __future__ import annotations
 
+import io
 import logging
+import re
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 #: flags whose value is a secret
 SECRET_FLAGS = ("--api-key",)
@@ -30,6 +39,15 @@ MIN_SECRET_LENGTH = 6
 _MIN_ABBREVIATION = 5
 
 _secrets: set[str] = set()
+
+#: credentials recognised by their shape: ``Bearer <token>``, ``api_key: <value>`` (and variants)
+_SHAPED = re.compile(
+    r"(?P<lead>\bauthorization[\"']?\s*[:=]\s*[\"']?(?:bearer\s+|basic\s+)?|(?-i:\bBearer|\bBEARER)\s+"
+    r"|\b(?:x-)?api[_-]?key[\"']?\s*[:=]\s*[\"']?)"
+    rf"(?P<value>(?=[A-Za-z._~+/=-]*\d)[A-Za-z0-9._~+/=-]{{{MIN_SECRET_LENGTH},}})",
+    re.IGNORECASE,
+)
+_MAYBE_SHAPED = re.compile(r"bearer|api.?key|authorization", re.IGNORECASE)
 
 
 def _secret_flag(token: str) -> bool:
@@ -81,11 +99,41 @@ def forget_secrets() -> None:
 
 
 def scrub(text: str) -> str:
-    """``text`` with every registered secret replaced by :data:`MASK`."""
+    """``text`` with every registered secret, and every credential recognised by its shape,
+    replaced by :data:`MASK`."""
     for value in sorted(_secrets, key=len, reverse=True):  # longest first: one key may contain another
         if value in text:
             text = text.replace(value, MASK)
-    return text
+    return _SHAPED.sub(_mask_shaped, text) if _MAYBE_SHAPED.search(text) else text
+
+
+def _mask_shaped(match: re.Match[str]) -> str:
+    value = match.group("value")
+    return match.group(0) if value.strip("*") == "" else match.group("lead") + MASK
+
+
+class ScrubbingStream(io.TextIOBase):
+    """A text stream that writes through :func:`scrub` to ``stream`` (the CLI's stdout/stderr)."""
+
+    def __init__(self, stream: Any) -> None:
+        self.stream = stream
+
+    def write(self, text: str) -> int:
+        self.stream.write(scrub(text))
+        return len(text)
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+    def isatty(self) -> bool:
+        return bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def fileno(self) -> int:
+        return int(self.stream.fileno())
+
+    @property
+    def encoding(self) -> str:  # type: ignore[override]
+        return str(getattr(self.stream, "encoding", "utf-8"))
 
 
 class ScrubbingFilter(logging.Filter):

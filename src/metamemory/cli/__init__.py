@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from ..errors import MetamemoryError
-from ..redact import install_log_filter, redact_argv, register_secret, scrub, secrets_in_argv
+from ..redact import ScrubbingStream, install_log_filter, redact_argv, register_secret, scrub, secrets_in_argv
 from .ask import add_ask, add_route, cmd_ask, cmd_route, format_answer
 from .build import add_build, cmd_build
 from .common import EPILOG, add_backend_flags, backend_settings, log
@@ -97,6 +97,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if getattr(args, "protocol_stdout", False):  # `mcp`: stdout is the protocol (scrubbed per message)
+        return _run(args)
+    # the one boundary of the CLI's output: whatever a command prints passes scrub()
+    out, err = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = ScrubbingStream(out), ScrubbingStream(err)
+    try:
+        return _run(args)
+    finally:
+        sys.stdout, sys.stderr = out, err
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args) or 0)
     except MetamemoryError as exc:

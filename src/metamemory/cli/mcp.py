@@ -31,7 +31,7 @@ def add_mcp(sub: argparse._SubParsersAction) -> None:
         "--workers", type=positive_int, default=4, metavar="N", help="questions answered at once (default 4)"
     )
     add_backend_flags(p)
-    p.set_defaults(func=cmd_mcp)
+    p.set_defaults(func=cmd_mcp, protocol_stdout=True)
 
 
 def cmd_mcp(args: argparse.Namespace) -> int:

@@ -18,6 +18,7 @@ from mcp.server.mcpserver.exceptions import ToolError
 from mcp.types import CallToolResult, TextContent, ToolAnnotations
 from pydantic import BaseModel, Field
 
+from ..redact import scrub
 from .errors import call_service
 from .protocol import MemoryServiceLike
 from .schemas import (
@@ -176,10 +177,10 @@ def _tool_result(result: BaseModel) -> CallToolResult:
     """The result as structured content, and as compact JSON text for hosts that show the model
     only text (the SDK's own text would be indented: a route's waypoints cost five times the tokens).
     Defaults the service did not send are left out: the payload is the service's, checked."""
-    data = result.model_dump(mode="json", exclude_unset=True)
+    text = scrub(json.dumps(result.model_dump(mode="json", exclude_unset=True), separators=(",", ":"), ensure_ascii=False))
     return CallToolResult(
-        content=[TextContent(type="text", text=json.dumps(data, separators=(",", ":"), ensure_ascii=False))],
-        structured_content=data,
+        content=[TextContent(type="text", text=text)],
+        structured_content=json.loads(text),  # the scrubbed text's data: no secret leaves either way
     )
 
 
