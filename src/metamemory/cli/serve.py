@@ -98,6 +98,13 @@ def add_serve(sub: argparse._SubParsersAction) -> None:
         help="let browser pages from ORIGIN call the API, e.g. http://localhost:3000 (repeatable; default: none)",
     )
     p.add_argument(
+        "--allowed-host",
+        action="append",
+        metavar="NAME",
+        help="also answer requests whose Host header names NAME, e.g. robot.local (repeatable; default: "
+        "only the --host address, and localhost names on loopback: a DNS-rebinding guard)",
+    )
+    p.add_argument(
         "--workers", type=positive_int, default=4, metavar="N", help="questions answered at once (default 4)"
     )
     p.add_argument("--llm", help="agent LLM, e.g. openai:gpt-4o (default: none -> the offline rule planner)")
@@ -155,7 +162,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
         sock.close()
         raise
     try:
-        app = service_app(service, token=token, cors_origins=args.cors_origin, host=args.host)
+        app = service_app(
+            service, token=token, cors_origins=args.cors_origin, host=args.host, allowed_hosts=args.allowed_host
+        )
         # log_config None: uvicorn's loggers propagate to ours, whose filter masks secrets
         config = uvicorn.Config(closing_service(app, service), log_config=None, timeout_graceful_shutdown=10)
         server = uvicorn.Server(config)

@@ -53,11 +53,37 @@ log = logging.getLogger("metamemory.mcp")
 def run_stdio(service: MemoryServiceLike) -> None:
     """Serve ``service`` over stdin/stdout until the client closes stdin (or Ctrl-C).
 
-    stdout carries the protocol: the SDK's stdio transport points file descriptor 1 at stderr
-    while it serves, so a stray print cannot corrupt a message; logs go to stderr.
+    stdout carries the protocol: file descriptor 1 points at stderr while it serves (as the SDK's
+    own stdio transport does), so a stray print, or a native library's output, cannot corrupt a
+    message; logs go to stderr. Lines that are not one JSON-RPC message are answered as JSON-RPC
+    requires (:mod:`.lines`), which the SDK's transport does not do.
     """
+    import os
+
+    from mcp.server.stdio import stdio_server
+
+    from .lines import FilteredLines
+
     server = build_mcp(service)
-    anyio.run(server.run_stdio_async)
+    lowlevel = server._lowlevel_server  # what MCPServer.run_stdio_async runs, given our streams
+    saved = os.dup(1)  # the protocol's stdout (restored at the end)
+    os.dup2(2, 1)  # anything else this process writes to fd 1 goes to stderr
+    try:
+        out = anyio.wrap_file(open(os.dup(saved), "w", encoding="utf-8", newline="\n", closefd=True))  # noqa: SIM115
+        raw_in = anyio.wrap_file(open(os.dup(0), encoding="utf-8", errors="replace", closefd=True))  # noqa: SIM115
+
+        async def serve() -> None:
+            try:
+                async with stdio_server(stdin=FilteredLines(raw_in, out), stdout=out) as (read, write):  # type: ignore[arg-type]
+                    await lowlevel.run(read, write, lowlevel.create_initialization_options())
+            finally:
+                await raw_in.aclose()
+                await out.aclose()
+
+        anyio.run(serve)
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 class McpHttpApp(Starlette):

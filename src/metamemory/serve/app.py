@@ -40,6 +40,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp
 
+from .. import jsonio
 from ..errors import MetamemoryError
 from ..redact import scrub
 from ..validate import InvalidValueError, check_point
@@ -48,6 +49,7 @@ from .errors import InvalidRequestError, ServiceError
 from .frames import MAX_FRAMES_PER_UPLOAD, POSES_PART
 from .guards import MAX_BODY_BYTES, BearerAuth, BodyLimit, CatchAll
 from .ingest import unwrap
+from .origin import RequestOrigin, WriteType
 from .service import MAX_QUESTION_CHARS, MemoryService
 
 log = logging.getLogger("metamemory.serve")
@@ -192,10 +194,14 @@ def create_app(
     token: str | None = None,
     cors_origins: list[str] | None = None,
     max_body_bytes: int = MAX_BODY_BYTES,
+    bind_host: str | None = None,
+    allowed_hosts: list[str] | None = None,
 ) -> FastAPI:
     """The API over ``service``. With ``token`` every path but :data:`PUBLIC_PATHS` needs
     ``Authorization: Bearer <token>``; ``cors_origins`` allows those browser origins (none:
-    CORS off). See the module docstring for mounting the MCP server and a web page."""
+    CORS off). Writes must be JSON or multipart, a foreign ``Origin`` is refused, and with
+    ``bind_host`` the ``Host`` header must name it or one of ``allowed_hosts`` (:mod:`.origin`).
+    See the module docstring for mounting the MCP server and a web page."""
     from .. import __version__
 
     app = FastAPI(
@@ -333,7 +339,7 @@ def create_app(
                 field="body",
             )
         try:
-            body = json.loads(raw)
+            body = jsonio.loads(raw)
         except ValueError as exc:
             return JSON(error_body("invalid_json", f"the body is not valid JSON: {exc}", "body"), 400)
         return await asyncio.to_thread(service.add_segments, unwrap(body))
@@ -341,6 +347,11 @@ def create_app(
     async def _post_frames(request: Request) -> JSONResponse:
         from starlette.datastructures import UploadFile
 
+        boundary = request.headers.get("content-type", "").partition("boundary=")[2].split(";")[0].strip('" ')
+        if not boundary or not (await request.body()).rstrip().endswith(f"--{boundary}--".encode("latin-1")):
+            # a body cut short (client gone, proxy limit) would give a form of the parts it got
+            detail = "the multipart body is incomplete (no closing boundary): send the whole upload again"
+            return JSON(error_body("invalid_multipart", detail, "body"), 400)
         try:
             form = await request.form(max_files=MAX_FRAMES_PER_UPLOAD + 1, max_fields=100)
         except Exception as exc:  # a malformed multipart body (python-multipart / starlette errors)
@@ -382,6 +393,7 @@ def create_app(
     # innermost first: the catch-all sees every exception; the token is checked before the body is read
     app.add_middleware(CatchAll)
     app.add_middleware(BodyLimit, max_bytes=max_body_bytes)
+    app.add_middleware(WriteType)
     if token:
         app.add_middleware(
             BearerAuth,
@@ -399,6 +411,9 @@ def create_app(
             allow_methods=["GET", "POST"],
             allow_headers=["Authorization", "Content-Type"],
         )
+    app.add_middleware(
+        RequestOrigin, cors_origins=cors_origins or (), bind_host=bind_host, allowed_hosts=allowed_hosts or ()
+    )
     return app
 
 

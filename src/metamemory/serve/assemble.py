@@ -30,12 +30,16 @@ def service_app(
     host: str = "127.0.0.1",
     mcp: bool = True,
     web: bool = True,
+    allowed_hosts: list[str] | None = None,
 ) -> FastAPI:
     """The API over ``service``, with the MCP server (``mcp``) and the web map (``web``).
 
     ``host`` is where the server listens: the MCP transport's DNS-rebinding protection accepts
-    only local Host headers when it is a loopback address (the SDK's default)."""
-    app = create_app(service, token=token, cors_origins=cors_origins)
+    only local Host headers when it is a loopback address (the SDK's default), and the API checks
+    ``Host`` against it and ``allowed_hosts`` (:mod:`.origin`)."""
+    app = create_app(
+        service, token=token, cors_origins=cors_origins, bind_host=host, allowed_hosts=allowed_hosts
+    )
     if mcp:
         _add_mcp(app, service, host)
     if web:
