@@ -27,7 +27,7 @@ from .evaluate import add_eval, cmd_eval
 from .inspect import add_inspect, cmd_inspect
 from .mcp import add_mcp
 from .serve import add_serve, cmd_serve
-from .terminal import terminal_safe
+from .terminal import native_output_to_stderr, terminal_safe
 
 
 class _Parser(argparse.ArgumentParser):
@@ -99,13 +99,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if getattr(args, "protocol_stdout", False):  # `mcp`: stdout is the protocol (scrubbed per message)
         return _run(args)
-    # the one boundary of the CLI's output: whatever a command prints passes scrub()
+    # the one boundary of the CLI's output: whatever a command prints passes scrub(), and what
+    # native code (the store engine) writes to fd 1 goes to stderr, not into the command's output
     out, err = sys.stdout, sys.stderr
-    sys.stdout, sys.stderr = ScrubbingStream(out), ScrubbingStream(err)
-    try:
-        return _run(args)
-    finally:
-        sys.stdout, sys.stderr = out, err
+    with native_output_to_stderr() as real_out:
+        sys.stdout, sys.stderr = ScrubbingStream(real_out), ScrubbingStream(err)
+        try:
+            return _run(args)
+        finally:
+            sys.stdout, sys.stderr = out, err
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -11,7 +11,12 @@ control characters itself.
 
 from __future__ import annotations
 
+import os
 import re
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TextIO
 
 _SEQUENCES = re.compile(
     r"""
@@ -32,3 +37,34 @@ def terminal_safe(text: str) -> str:
     if text.isprintable():  # the common case costs one scan
         return text
     return _CONTROLS.sub("", _SEQUENCES.sub("", text))
+
+
+@contextmanager
+def native_output_to_stderr() -> Iterator[TextIO]:
+    """Point file descriptor 1 at stderr for the duration and yield a stream to the real stdout.
+
+    milvus-lite's C++ code (and the server process it starts, which inherits fd 1) prints asserts
+    and protobuf errors on stdout; with this, ``ask --json`` stays one JSON document whatever the
+    store engine says. Where stdout is not fd 1 (a test's captured stream), it is yielded as is.
+    """
+    stream = sys.stdout
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = -1
+    if fd != 1:
+        yield stream
+        return
+    stream.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    real = open(  # noqa: SIM115 - closed below, after fd 1 is restored
+        saved, "w", encoding=getattr(stream, "encoding", None) or "utf-8", errors="replace",
+        buffering=1, closefd=True,
+    )  # fmt: skip
+    try:
+        yield real
+    finally:
+        real.flush()
+        os.dup2(saved, 1)
+        real.close()
