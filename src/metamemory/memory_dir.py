@@ -59,12 +59,15 @@ from .errors import MemoryMismatchError, MetamemoryError
 from .memory_meta import (
     FORMAT_VERSION,
     IN_PROCESS_PREFIX,
+    PROGRESS_KEY,
     SERVER_PREFIXES,
     DamagedMemoryError,
     check_store_uri,
+    progress_count,
     read_meta,
 )
 from .types import recording_of
+from .validate import mappable
 
 if TYPE_CHECKING:
     from .backends.base import Embedder
@@ -246,8 +249,10 @@ class MemoryDir:
         return sum(int(r.get("consolidated", 0)) for r in self.recordings().values())
 
     def _damaged_store(self, what: str) -> DamagedMemoryError:
+        n, done = self.stored_count(), progress_count(self.meta)
+        recorded = f"{n} stored segments" if n >= done else f"a build that stopped after storing {done} segments"
         return DamagedMemoryError(
-            f"{self.root}: {META_FILE} records {self.stored_count()} stored segments but {what}; restore "
+            f"{self.root}: {META_FILE} records {recorded} but {what}; restore "
             f"the store from a backup, or rebuild the memory: `metamemory build RECORDING --memory "
             f"{self.root} --rebuild` (then build its other recordings again)"
         )
@@ -255,7 +260,7 @@ class MemoryDir:
     def _check_store_file(self) -> None:
         # before opening: opening a missing or empty Lite file would quietly create a fresh one
         path = self._lite_file()
-        if path is None or self.stored_count() == 0:
+        if path is None or max(self.stored_count(), progress_count(self.meta)) == 0:
             return
         if not path.exists():
             raise self._damaged_store(f"the store file {path} is missing")
@@ -264,10 +269,12 @@ class MemoryDir:
 
     def _check_store_count(self, store: MemoryStore) -> None:
         expected = self.stored_count()
-        if expected and self.meta["store_uri"].lower().startswith(IN_PROCESS_PREFIX):
+        if self.meta["store_uri"].lower().startswith(IN_PROCESS_PREFIX):
             return  # an in-process store starts empty by design
         if expected and (count := store.count()) < expected:
             raise self._damaged_store(f"the store {self.store_uri} holds only {count}")
+        if progress_count(self.meta) and not store.count():  # a killed build's store, lost
+            raise self._damaged_store(f"the store {self.store_uri} is now empty")
 
     @property
     def embedder(self) -> Embedder:
@@ -283,7 +290,6 @@ class MemoryDir:
         count = self.store.count()
         if self._topomap is None or count != self._topomap_count:
             from .topomap import TopoMap
-            from .validate import mappable
 
             ids, xyz, times = mappable(*self.store.positions())
             recordings = [recording_of(i) for i in ids]
@@ -297,8 +303,6 @@ class MemoryDir:
 
     def last_position(self) -> tuple[float, float] | None:
         """Where the recording ended (the robot's last stored pose), or None for an empty memory."""
-        from .validate import mappable
-
         ids, xyz, _ = mappable(*self.store.positions())  # a pose no map holds is no place to start
         return (float(xyz[-1, 0]), float(xyz[-1, 1])) if len(ids) else None
 
@@ -335,6 +339,7 @@ class MemoryDir:
         entry.update(facts)
         entry["segments_stored"] = int(segments_stored)
         entry["complete"] = bool(complete)
+        entry.pop(PROGRESS_KEY, None)
         self.save_meta()
 
     @property

@@ -33,6 +33,16 @@ class DamagedMemoryError(MetamemoryError):
     lost memories that memory.json records as stored."""
 
 
+#: segments a running build has stored so far (memory.json records it after each stored batch, and
+#: ``segments_stored`` when the build ends): what a killed build leaves behind
+PROGRESS_KEY = "segments_progress"
+
+
+def progress_count(meta: dict[str, Any]) -> int:
+    """Segments builds that did not finish recorded as stored (0 when every build finished)."""
+    return sum(int(r.get(PROGRESS_KEY, 0)) for r in meta.get("recordings", {}).values())
+
+
 def _fix(path: Path) -> str:
     return (
         f"restore {path.name} from a backup, or build a new memory into another --memory "
@@ -125,6 +135,9 @@ def check_meta(meta: dict[str, Any], path: Path) -> None:
         stored = entry.get("segments_stored", 0)
         if not _is_int(stored) or stored < 0:
             raise _bad(path, f"recordings.{rid}.segments_stored", "a count (an integer >= 0)", stored)
+        progress = entry.get(PROGRESS_KEY, 0)
+        if not _is_int(progress) or progress < 0:
+            raise _bad(path, f"recordings.{rid}.{PROGRESS_KEY}", "a count (an integer >= 0)", progress)
         merged = entry.get("consolidated", 0)
         if not _is_int(merged) or merged < 0:
             raise _bad(path, f"recordings.{rid}.consolidated", "a count (an integer >= 0)", merged)

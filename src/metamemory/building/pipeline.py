@@ -39,12 +39,13 @@ from typing import TYPE_CHECKING, Any
 from ..backends.base import CaptionRequest
 from ..errors import MetamemoryError, UnreadableFrameError
 from ..memory_dir import IMAGES_DIR, SHARED_TEMPORARY_AGE
+from ..memory_meta import PROGRESS_KEY
 from ..tile_views import write_views
 from ..types import MemoryRecord, Segment
 from ..validate import InvalidValueError, check_caption, check_segment
 from .consolidate import Decision
 from .consolidate import consolidate as consolidation
-from .resume import BuildPlan, check_origin, plan_build
+from .resume import BuildPlan, check_captions_settings, check_origin, plan_build
 from .tiling import load_tile_views, save_jpeg, tile_images
 
 if TYPE_CHECKING:
@@ -174,6 +175,10 @@ def build_memory(
     stats = BuildStats()
     use_depth = bool(depth)
     started = time.perf_counter()
+    check_captions_settings(recording, seconds, consolidate)
+    # opened first (but for --rebuild, which may clear a damaged one): a store another process
+    # owns (a running serve) refuses the build before memory.json records anything of it
+    store = None if rebuild else memory.store
     plan = plan_build(recording, memory, seconds, rebuild, consolidate)
     seconds = plan.seconds
     store = memory.store  # opening checks it holds what memory.json records
@@ -275,6 +280,8 @@ def build_memory(
             ready = [p for p in prepared if not p.error]
             if ready and not _store_batch(ready, embedder, store, stats):
                 in_a_row += len(ready)
+            elif ready:  # recorded as it happens: a store lost after a killed build is then noticed
+                memory.update_recording(recording.id, **{PROGRESS_KEY: stats.added + stats.already_stored})
             if in_a_row >= MAX_FAILURES_IN_A_ROW:
                 stats.stopped_early = True
                 log.warning("%d model failures in a row; stopping the build: %s", in_a_row, stats.first_error)

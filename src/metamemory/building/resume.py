@@ -106,6 +106,20 @@ def adopt_grown_recording(recording: Recording, memory: MemoryDir) -> str | None
     return None
 
 
+def check_captions_settings(recording: Recording, seconds: float | None, consolidate: bool | None) -> None:
+    """Refuse segmenting settings for a captions file (one segment per entry: never cut nor
+    consolidated), as other settings that cannot apply are refused; before anything is written."""
+    if recording.format != "captions" or (seconds is None and consolidate is None):
+        return
+    flag = f"--segment-seconds {seconds:g}" if seconds is not None else (
+        "--consolidate" if consolidate else "--no-consolidate"
+    )
+    raise SettingsMismatchError(
+        f"{recording.path} is a captions file: each entry is one segment, never cut or consolidated, "
+        f"so {flag} does not apply; leave it out"
+    )
+
+
 def plan_build(
     recording: Recording,
     memory: MemoryDir,
@@ -117,6 +131,7 @@ def plan_build(
     docstring); ``seconds`` None takes the memory's own segment length (3 s for a new memory),
     ``consolidate`` None the memory's own choice (on for a new memory). ``rebuild`` first clears
     the memory (:meth:`MemoryDir.clear`)."""
+    check_captions_settings(recording, seconds, consolidate)
     if seconds is None:
         seconds = memory.segment_seconds or DEFAULT_SEGMENT_SECONDS
     seconds = check_seconds(seconds)

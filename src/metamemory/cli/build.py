@@ -90,7 +90,7 @@ def positive_seconds(text: str) -> float:
 def cmd_build(args: argparse.Namespace) -> int:
     from ..backends.registry import resolve
     from ..building.pipeline import BuildIncompleteError, build_memory
-    from ..building.resume import adopt_grown_recording
+    from ..building.resume import adopt_grown_recording, check_captions_settings
     from ..memory import META_FILE, Memory
     from ..recordings import open_recording
 
@@ -110,6 +110,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     recording = open_recording(
         args.recording, format=args.format, clip_to_poses=args.clip_to_poses, **options
     )
+    check_captions_settings(recording, args.segment_seconds, args.consolidate)  # before memory.json
     backend_options = settings.backend_options()
     memdir = Path(args.memory)
     embedder_spec = settings.embedder
