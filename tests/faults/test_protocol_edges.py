@@ -215,3 +215,16 @@ def test_host_must_name_the_server(service, bind, allowed, host, ok) -> None:
     else:
         assert reply.status_code == 421, reply.text
         assert "--allowed-host" in reply.json()["detail"]
+
+
+def test_an_undecodable_frame_is_a_422_without_python_object_reprs(service) -> None:
+    files = {
+        "poses": (None, json.dumps([{"time": 5000.0, "position": [0.0, 0.0]}])),
+        "5000.0": ("5000.0.png", b"these bytes are no image", "image/png"),
+    }
+    with _client(service) as client:
+        reply = client.post("/v1/segments", files=files)
+    assert reply.status_code == 422, reply.text
+    detail = reply.json()["detail"]
+    assert "5000.0.png" in detail and "not a decodable image" in detail
+    assert "BytesIO" not in detail and " at 0x" not in detail

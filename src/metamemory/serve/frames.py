@@ -150,8 +150,10 @@ def check_frame(name: str, filename: str | None, data: bytes, index: int) -> tup
             kind = im.format
             im.convert("RGB")  # decodes it whole: a truncated file fails here, not at captioning
     except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
+        why = re.sub(r"\s*<[^<>]* object at 0x[0-9a-fA-F]+>", "", str(exc)) or type(exc).__name__
         raise InvalidRequestError(
-            f"part {where!r} ({filename!r:.60}) is not a decodable image: {exc}", field=where
+            f"part {where!r} ({filename!r:.60}) is not a decodable image ({why}); send PNG or JPEG frames",
+            field=where,
         ) from None
     if kind not in _FORMATS:
         raise InvalidRequestError(
