@@ -228,3 +228,42 @@ def test_an_undecodable_frame_is_a_422_without_python_object_reprs(service) -> N
     detail = reply.json()["detail"]
     assert "5000.0.png" in detail and "not a decodable image" in detail
     assert "BytesIO" not in detail and " at 0x" not in detail
+
+
+def test_a_body_that_stalls_is_cut_off_at_the_deadline() -> None:
+    """500 half-sent requests stayed open for 70 s and more: now each is answered 408 and closed."""
+    import asyncio
+    import time
+
+    from metamemory.serve.guards import BodyLimit
+
+    reached: list[str] = []
+
+    async def app(scope, receive, send) -> None:  # pragma: no cover - must not be reached
+        reached.append(scope["path"])
+
+    sent: list[dict] = []
+
+    async def stalled() -> dict:
+        if not sent and not hasattr(stalled, "started"):
+            stalled.started = True  # type: ignore[attr-defined]
+            return {"type": "http.request", "body": b'[{"caption": ', "more_body": True}
+        await asyncio.sleep(3600)  # the rest never comes
+        return {"type": "http.disconnect"}
+
+    async def send(message: dict) -> None:
+        sent.append(message)
+
+    scope = {"type": "http", "method": "POST", "path": "/v1/segments", "headers": [(b"content-length", b"500")]}
+    started = time.monotonic()
+    asyncio.run(BodyLimit(app, deadline=0.3)(scope, stalled, send))
+    assert time.monotonic() - started < 2.0
+    assert not reached
+    assert sent[0]["status"] == 408 and (b"connection", b"close") in sent[0]["headers"]
+    assert json.loads(sent[1]["body"])["error"] == "body_timeout"
+
+
+def test_a_body_that_arrives_in_time_reaches_the_app(service) -> None:
+    with _client(service) as client:
+        assert client.post("/v1/segments", json=SEGMENT).status_code == 200
+        assert client.get("/v1/status").status_code == 200

@@ -7,6 +7,7 @@ Pure ASGI (no FastAPI import) so each guard sees the request before any route pa
 
 from __future__ import annotations
 
+import asyncio
 import json
 import logging
 import traceback
@@ -26,6 +27,8 @@ ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
 
 #: the largest request body accepted (5000 posted segments are about 1 MiB)
 MAX_BODY_BYTES = 8 << 20
+#: seconds a request's whole body may take to arrive (8 MiB at 300 kB/s)
+BODY_DEADLINE = 30.0
 
 
 async def send_json(
@@ -108,12 +111,15 @@ def _under(path: str, prefix: str) -> bool:
 
 
 class BodyLimit:
-    """Refuse bodies over ``max_bytes`` with a JSON 413: at once from Content-Length, else by
-    reading the body (it is small by then) before the app sees any of it, then replaying it."""
+    """Refuse bodies over ``max_bytes`` with a JSON 413 (at once from Content-Length), and bodies
+    that do not arrive whole within ``deadline`` seconds with a 408 (a slow or stalled client must
+    not hold a connection and its memory open); the body is read before the app sees any of it,
+    then replayed."""
 
-    def __init__(self, app: ASGIApp, max_bytes: int = MAX_BODY_BYTES) -> None:
+    def __init__(self, app: ASGIApp, max_bytes: int = MAX_BODY_BYTES, deadline: float = BODY_DEADLINE) -> None:
         self.app = app
         self.max_bytes = max_bytes
+        self.deadline = deadline
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -129,22 +135,29 @@ class BodyLimit:
             if int(length) > self.max_bytes:
                 await send_json(send, 413, self._too_large())
                 return
-            await self.app(scope, receive, send)  # the server stops reading at Content-Length
-            return
+            if int(length) == 0:
+                await self.app(scope, receive, send)  # nothing to wait for (a GET, an SSE stream)
+                return
         chunks: list[bytes] = []
         seen = 0
-        while True:  # a streamed (chunked) body: read it whole, up to the limit
-            message = await receive()
-            if message["type"] != "http.request":  # the client went away
-                return
-            chunk = message.get("body", b"")
-            seen += len(chunk)
-            if seen > self.max_bytes:
-                await send_json(send, 413, self._too_large())
-                return
-            chunks.append(chunk)
-            if not message.get("more_body", False):
-                break
+        try:
+            async with asyncio.timeout(self.deadline):
+                while True:  # read it whole, up to the limit
+                    message = await receive()
+                    if message["type"] != "http.request":  # the client went away
+                        return
+                    chunk = message.get("body", b"")
+                    seen += len(chunk)
+                    if seen > self.max_bytes:
+                        await send_json(send, 413, self._too_large())
+                        return
+                    chunks.append(chunk)
+                    if not message.get("more_body", False):
+                        break
+        except TimeoutError:
+            detail = f"the request body did not arrive within {self.deadline:g} s; send it whole, faster"
+            await send_json(send, 408, {"error": "body_timeout", "detail": detail, "field": "body"}, [(b"connection", b"close")])
+            return
         replayed = False
 
         async def replay() -> Message:
