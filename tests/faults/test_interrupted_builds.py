@@ -113,3 +113,22 @@ def test_a_build_refused_because_another_process_owns_the_store_writes_nothing(t
     time.sleep(0.1)
     assert run(capsys, "build", str(other), "--memory", str(mem), *FAKE)[0] == 0
     assert b"new red door" not in before and len(json.loads((mem / META_FILE).read_text())["recordings"]) == 2
+
+
+def test_entries_repeated_inside_one_captions_file_are_stored_once(tmp_path, capsys) -> None:
+    entries = [{"caption": f"a red door {i}", "time": 1_700_000_000.0 + 3 * i, "position": [2.0 * i, 0.0]} for i in range(8)]
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(entries * 3))
+    code, out, err = run(capsys, "build", str(path), "--memory", str(tmp_path / "m"), *FAKE)
+    assert code == 0, err
+    assert "8 segments added" in out and "duplicates: 16 entries" in out
+    from metamemory.memory import Memory
+
+    with Memory.open(tmp_path / "m") as memory:
+        assert memory.store.count() == 8
+        ids, _, _ = memory.store.positions()
+        assert sorted(r.caption for r in memory.store.get(ids)) == sorted(e["caption"] for e in entries)
+    # a near-duplicate (another time) is a distinct entry
+    path.write_text(json.dumps([*entries, {**entries[0], "time": entries[0]["time"] + 1}]))
+    code, out, err = run(capsys, "build", str(path), "--memory", str(tmp_path / "m2"), *FAKE)
+    assert code == 0 and "9 segments added" in out and "duplicates" not in out, err

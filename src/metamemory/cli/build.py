@@ -155,6 +155,8 @@ def cmd_build(args: argparse.Namespace) -> int:
             f"rejected: {stats.rejected_segments} segments left out, their values cannot be stored "
             f"(first: {stats.first_rejection})"
         )
+    if duplicates := getattr(recording, "duplicates", 0):
+        print(f"duplicates: {duplicates} entries repeated in {recording.path.name} are stored once")
     if stats.captions_cut:
         print(f"cut: {stats.captions_cut} captions longer than the limit were cut")
     if stats.depth_segments:

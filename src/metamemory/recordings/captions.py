@@ -7,7 +7,9 @@ Each entry (the layout ReMEmbR-style preprocessing writes)::
 
 ``position`` may have two numbers (z = 0); ``start_time``/``end_time`` default to ``time``;
 an optional ``yaw`` (or ``theta``) in radians is kept. The file may also be an object with the
-list under ``"segments"``. Entries become one segment each, sorted by time.
+list under ``"segments"``. Entries become one segment each, sorted by time; an entry that repeats
+another in every field is kept once. An entry whose values no memory can hold (see
+:mod:`metamemory.validate`) is left out and counted in ``rejected``.
 """
 
 from __future__ import annotations
@@ -103,7 +105,10 @@ class CaptionsRecording(Recording):
                 rejected.append(str(exc))
         if not entries:
             raise RecordingError(f"{rejected[0]}; no entry of the captions file can be stored.")
-        self._entries = sorted(entries, key=lambda e: (e[0], e[1]))
+        unique = list(dict.fromkeys(entries))  # an entry repeated in the file is one segment
+        #: entries that repeat an earlier one in every field (stored once)
+        self.duplicates = len(entries) - len(unique)
+        self._entries = sorted(unique, key=lambda e: (e[0], e[1]))
         super().__init__(path, content_id(path.stem, [data]))
         self.rejected = rejected
         self.captions_cut = len(cuts)
