@@ -17,7 +17,14 @@ from typing import Any
 from ..errors import MetamemoryError
 from ..replies import MAX_MODEL_CALLS, failure_json, no_route_message, route_json
 from ..validate import InvalidValueError, check_point
-from .common import add_backend_flags, backend_settings, check_backend_limits, log, positive_int
+from .common import (
+    add_backend_flags,
+    backend_settings,
+    check_backend_limits,
+    log,
+    positive_int,
+    warn_unfinished,
+)
 from .terminal import terminal_safe
 
 #: model calls (agent LLM + the tools' VLM/LLM) one question may spend, unless --max-model-calls
@@ -234,6 +241,7 @@ def _ask(args: argparse.Namespace) -> int:
             import_dependencies()  # here rather than in the store's thread, which waits for Milvus
         finally:
             store_opened()
+        warn_unfinished(memory)
         if vlm is None:
             log.info("no --vlm: candidates are checked against their captions and maps are read by rule")
         answer = answer_question(

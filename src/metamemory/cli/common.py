@@ -91,3 +91,17 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
     return value
+
+
+def warn_unfinished(memory: Any) -> None:
+    """Say, on stderr, which recordings a build stopped in (killed before it could finish): the
+    answers then cover only what it stored, which is incompleteness, not "not seen"."""
+    from ..memory_meta import PROGRESS_KEY
+
+    for rid, entry in memory.recordings().items():
+        if (done := entry.get(PROGRESS_KEY)) is not None:
+            log.warning(
+                "the build of %s stopped after storing %d segments (it was interrupted); answers cover "
+                "only those: re-run `metamemory build %s --memory %s` to finish it",
+                entry.get("path", rid), done, entry.get("path", "RECORDING"), memory.root,
+            )  # fmt: skip
