@@ -267,3 +267,14 @@ def test_a_body_that_arrives_in_time_reaches_the_app(service) -> None:
     with _client(service) as client:
         assert client.post("/v1/segments", json=SEGMENT).status_code == 200
         assert client.get("/v1/status").status_code == 200
+
+
+def test_an_over_long_memory_id_is_a_client_error_not_a_500(service) -> None:
+    """Found by schemathesis: an id past the store's 128-byte limit reached the store (500)."""
+    with _client(service) as client:
+        for path in ("/v1/memories/" + "0" * 200, "/v1/memories/" + "0" * 200 + "/image", "/v1/memories/" + "a" * 129):
+            reply = client.get(path)
+            assert 400 <= reply.status_code < 500, (path, reply.text)
+        doc = client.get("/openapi.json").json()
+    error = doc["components"]["schemas"]["HTTPValidationError"]
+    assert error["required"] == ["error", "detail"]  # the 422 shape the app really sends

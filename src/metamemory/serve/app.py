@@ -45,7 +45,7 @@ from ..errors import MetamemoryError
 from ..redact import scrub
 from ..validate import InvalidValueError, check_point
 from . import queries
-from .errors import InvalidRequestError, ServiceError
+from .errors import InvalidRequestError, ServiceError, document_errors
 from .frames import MAX_FRAMES_PER_UPLOAD, POSES_PART
 from .guards import MAX_BODY_BYTES, BearerAuth, BodyLimit, CatchAll
 from .ingest import unwrap
@@ -71,7 +71,9 @@ _STATUS_CODES = {
 }
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
-MemoryId = Annotated[str, Path(description="a memory id as GET /v1/memories lists it", max_length=200)]
+MemoryId = Annotated[
+    str, Path(description="a memory id as GET /v1/memories lists it", max_length=queries.MAX_ID_CHARS)
+]
 
 
 class JSON(JSONResponse):
@@ -414,6 +416,7 @@ def create_app(
     app.add_middleware(
         RequestOrigin, cors_origins=cors_origins or (), bind_host=bind_host, allowed_hosts=allowed_hosts or ()
     )
+    document_errors(app)
     return app
 
 

@@ -7,6 +7,8 @@ with their ``status``. ``field`` names the request field at fault, when one is.
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..errors import MetamemoryError
 
 
@@ -89,7 +91,38 @@ class ClosedError(ServiceError):
     code = "closed"
 
 
+#: the shape of every error reply, as the OpenAPI document states it
+ERROR_SCHEMA: dict[str, Any] = {
+    "title": "Error",
+    "type": "object",
+    "required": ["error", "detail"],
+    "properties": {
+        "error": {"type": "string", "description": "a short code, e.g. invalid_request"},
+        "detail": {"type": "string", "description": "what went wrong and what to do"},
+        "field": {"type": "string", "description": "the request field at fault, when one is"},
+    },
+}
+
+
+def document_errors(app: Any) -> None:
+    """Make ``app``'s OpenAPI document describe its 422 replies as they are ({error, detail,
+    field}), not as FastAPI's default list of validation errors, which the app never sends."""
+    build = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            schema = build()
+            schema.setdefault("components", {}).setdefault("schemas", {})["HTTPValidationError"] = ERROR_SCHEMA
+            schema["components"]["schemas"].pop("ValidationError", None)
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi
+
+
 __all__ = [
+    "ERROR_SCHEMA",
+    "document_errors",
     "AskFailedError",
     "BusyError",
     "ClosedError",

@@ -29,7 +29,9 @@ MAX_TEXT_CHARS = 500
 MAX_COORDINATE = 1e7
 #: what a memory id may look like: ids are ``<recording slug>-<index or hash>``; anything with a
 #: slash, a backslash, a leading dot or ``..`` is refused before it reaches the store or a path
-MEMORY_ID = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9._-]{0,199}$")
+#: ids are ASCII, so this is also the store's limit in bytes (metamemory.store.rows.MAX_ID_BYTES)
+MAX_ID_CHARS = 128
+MEMORY_ID = re.compile(rf"^[A-Za-z0-9_][A-Za-z0-9._-]{{0,{MAX_ID_CHARS - 1}}}$")
 
 
 def check_id(memory_id: Any) -> str:
