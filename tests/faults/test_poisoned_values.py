@@ -6,6 +6,7 @@ later ``ask``, ``route`` or ``inspect``. Driven through the CLI and the HTTP app
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from pathlib import Path
 
@@ -180,3 +181,22 @@ def test_the_frame_spool_refuses_a_pose_outside_the_world(pose) -> None:
     assert poses_text(json.dumps([{"time": 5000.0, "position": [1.0, 2.0]}])).startswith("5000.0 1.0 2.0")
     with pytest.raises(InvalidRequestError, match=r"poses\[0\]"):
         poses_text(json.dumps([pose]))
+
+
+@pytest.mark.parametrize("at", [(math.inf, 0.0), (math.nan, 1.0), (1e300, 1e300), (2e6, 0.0)])
+def test_a_stated_position_no_map_can_hold_is_refused_not_routed_from(hand_memory, at) -> None:
+    """The parser drops such positions itself today; the route start checks them again, so a
+    parse that ever lets one through is refused by name instead of routed from."""
+    import dataclasses
+
+    from metamemory.agent.ask import route_start
+    from metamemory.language.parse import parse_question
+    from metamemory.tools.context import ToolContext
+    from metamemory.validate import InvalidValueError
+
+    parsed = parse_question("I am at [3, 4]. Where is the microwave?")
+    assert parsed.at == (3.0, 4.0)
+    ctx = ToolContext(hand_memory)
+    assert route_start(ctx, parsed, None) is not None
+    with pytest.raises(InvalidValueError, match="stated in the question"):
+        route_start(ctx, dataclasses.replace(parsed, at=at), None)
