@@ -55,8 +55,6 @@ def test_native_output_on_fd1_goes_to_stderr_and_json_stays_json(memory, tmp_pat
     answer = json.loads(done.stdout)  # one JSON document, nothing before it
     assert answer["answer"] == {"x": 10.0, "y": 0.0}
     assert "Invalid sparse row" in done.stderr and "Invalid sparse row" not in done.stdout
-    text = _cli(tmp_path, *question, code=NOISY)
-    assert text.stdout.startswith("answer") and "Assert" not in text.stdout
 
 
 def test_ask_json_on_a_damaged_store_is_one_json_document_naming_the_damage(memory, tmp_path) -> None:

@@ -44,24 +44,40 @@ def stored(mem: Path) -> list:
         return memory.store.get(ids)
 
 
-@pytest.mark.parametrize(
-    ("bad", "words"),
-    [
-        ({"position": [1e308, 0.0]}, "not a coordinate"),
-        ({"position": [0.0, -2e6]}, "not a coordinate"),
-        ({"time": 1e15}, "not a time"),
-        ({"time": 1e308}, "not a time"),
-        ({"time": -5.0}, "not a time"),
-    ],
-)
-def test_build_leaves_out_and_reports_a_segment_no_memory_can_hold(tmp_path, capsys, bad, words) -> None:
-    entries = [*corridor(), {**corridor(1)[0], "caption": "a poisoned entry", "time": 1_700_000_100.0, **bad}]
+POISONS = [
+    ({"position": [1e308, 0.0]}, "not a coordinate"),
+    ({"position": [0.0, -2e6]}, "not a coordinate"),
+    ({"time": 1e15}, "not a time"),
+    ({"time": 1e308}, "not a time"),
+    ({"time": -5.0}, "not a time"),
+]
+
+
+def _poisoned(tmp_path: Path) -> Path:
+    """Ten sound entries and, after them, one entry per kind of value no memory can hold."""
+    bad = [
+        {"caption": f"a poisoned entry {k}", "time": 1_700_000_100.0 + k, "position": [1.0, 1.0], **b}
+        for k, (b, _) in enumerate(POISONS)
+    ]
+    return write(tmp_path, [*corridor(), *bad])
+
+
+def test_the_reader_names_each_value_no_memory_can_hold(tmp_path) -> None:
+    from metamemory.recordings.captions import CaptionsRecording
+
+    rec = CaptionsRecording(_poisoned(tmp_path))
+    assert len(rec) == 10 and len(rec.rejected) == len(POISONS)
+    for k, (reason, (_, words)) in enumerate(zip(rec.rejected, POISONS, strict=True)):
+        assert f"(entry {10 + k})" in reason and words in reason
+
+
+def test_build_leaves_out_and_reports_segments_no_memory_can_hold(tmp_path, capsys) -> None:
     mem = tmp_path / "m"
-    code, out, err = run(capsys, "build", str(write(tmp_path, entries)), "--memory", str(mem), *FAKE)
+    code, out, err = run(capsys, "build", str(_poisoned(tmp_path)), "--memory", str(mem), *FAKE)
     assert code == 0, err
-    assert "rejected: 1 segments left out" in out and words in out and "(entry 10)" in out
+    assert f"rejected: {len(POISONS)} segments left out" in out and "(entry 10)" in out
     records = stored(mem)
-    assert len(records) == 10 and all(r.caption != "a poisoned entry" for r in records)
+    assert len(records) == 10 and not any(r.caption.startswith("a poisoned") for r in records)
     # and every later read works
     code, out, err = run(capsys, "inspect", "--memory", str(mem))
     assert code == 0 and "Traceback" not in err

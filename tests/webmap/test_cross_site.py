@@ -36,7 +36,9 @@ def _count(base: str) -> int:
         return int(json.load(reply)["count"])
 
 
-def test_a_page_on_another_origin_cannot_write_into_the_memory(server, tmp_path: Path) -> None:  # noqa: F811
+def test_a_page_on_another_origin_cannot_write_and_a_rebound_name_reaches_nothing(server, tmp_path: Path) -> None:  # noqa: F811
+    """Also DNS rebinding: a name of the attacker's that now resolves to 127.0.0.1 (here by
+    Chromium's resolver rules) makes the page same-origin with the server; only Host tells."""
     _need_browser()
     from playwright.sync_api import sync_playwright
 
@@ -48,12 +50,18 @@ def test_a_page_on_another_origin_cannot_write_into_the_memory(server, tmp_path:
     before = _count(server)
     try:
         with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+            args = [*CHROMIUM_ARGS, "--host-resolver-rules=MAP rebind.test 127.0.0.1"]
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=args)
             try:
                 page = browser.new_page()
                 page.goto(f"http://localhost:{evil.server_address[1]}/index.html", timeout=20_000)
                 page.wait_for_function("document.title.startsWith('done')", timeout=20_000)
                 title = page.title()
+                rebound = page.goto(f"http://rebind.test:{server.rsplit(':', 1)[1]}/v1/status", timeout=20_000)
+                assert rebound is not None and rebound.status == 421
+                assert "memories" not in page.content() and "--allowed-host" in page.content()
+                own = page.goto(f"{server}/v1/status", timeout=20_000)
+                assert own is not None and own.status == 200
             finally:
                 browser.close()
     finally:
@@ -61,24 +69,3 @@ def test_a_page_on_another_origin_cannot_write_into_the_memory(server, tmp_path:
         evil.server_close()
     assert title.startswith("done"), title
     assert _count(server) == before, "a page on another origin wrote into the memory"
-
-
-def test_a_rebound_name_reaches_nothing(server) -> None:  # noqa: F811
-    """DNS rebinding: a name of the attacker's that now resolves to 127.0.0.1 (here by Chromium's
-    resolver rules) makes the page same-origin with the server; only the Host header tells."""
-    _need_browser()
-    from playwright.sync_api import sync_playwright
-
-    port = server.rsplit(":", 1)[1]
-    args = [*CHROMIUM_ARGS, "--host-resolver-rules=MAP rebind.test 127.0.0.1"]
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=args)
-        try:
-            page = browser.new_page()
-            reply = page.goto(f"http://rebind.test:{port}/v1/status", timeout=20_000)
-            assert reply is not None and reply.status == 421
-            assert "memories" not in page.content() and "--allowed-host" in page.content()
-            own = page.goto(f"{server}/v1/status", timeout=20_000)
-            assert own is not None and own.status == 200
-        finally:
-            browser.close()
