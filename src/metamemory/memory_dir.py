@@ -65,6 +65,7 @@ from .memory_meta import (
     check_store_uri,
     progress_count,
     read_meta,
+    recorded,
 )
 from .types import recording_of
 from .validate import mappable
@@ -249,10 +250,8 @@ class MemoryDir:
         return sum(int(r.get("consolidated", 0)) for r in self.recordings().values())
 
     def _damaged_store(self, what: str) -> DamagedMemoryError:
-        n, done = self.stored_count(), progress_count(self.meta)
-        recorded = f"{n} stored segments" if n >= done else f"a build that stopped after storing {done} segments"
         return DamagedMemoryError(
-            f"{self.root}: {META_FILE} records {recorded} but {what}; restore "
+            f"{self.root}: {META_FILE} records {recorded(self.meta)} but {what}; restore "
             f"the store from a backup, or rebuild the memory: `metamemory build RECORDING --memory "
             f"{self.root} --rebuild` (then build its other recordings again)"
         )
@@ -454,4 +453,3 @@ class MemoryDir:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-

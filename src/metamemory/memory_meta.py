@@ -43,6 +43,13 @@ def progress_count(meta: dict[str, Any]) -> int:
     return sum(int(r.get(PROGRESS_KEY, 0)) for r in meta.get("recordings", {}).values())
 
 
+def recorded(meta: dict[str, Any]) -> str:
+    """What memory.json records of the stored segments, for error messages."""
+    stored = sum(int(r.get("segments_stored", 0)) for r in meta.get("recordings", {}).values())
+    done = progress_count(meta)
+    return f"{stored} stored segments" if stored >= done else f"a build that stopped after storing {done} segments"
+
+
 def _fix(path: Path) -> str:
     return (
         f"restore {path.name} from a backup, or build a new memory into another --memory "

@@ -116,7 +116,6 @@ def answer_question(
     standing = None
     parsed = None
     question_parse = parse_question(asked)  # the one parse of the question: every step below reads it
-    _check_stated(question_parse)
     if llm is not None and planner != "rules":
         result = _run_agent(
             ctx, question, llm, vlm, tools, at, now, max_steps, max_model_calls,
@@ -412,8 +411,8 @@ def route_start(
     if at is not None:
         start = RouteStart(float(at[0]), float(at[1]), "at")
     elif parsed.at is not None:
-        x, y = _check_stated(parsed)
-        start = RouteStart(x, y, "question")
+        x, y = check_point(parsed.at[0], parsed.at[1], "the position stated in the question,")
+        start = RouteStart(x, y, "question")  # checked: a parse never hands the map an impossible start
     elif parsed.start:
         xy = (landmarks or {}).get("start")
         if xy is None and landmarks is None:
@@ -438,13 +437,6 @@ def route_start(
             "the route starts there",
         )
     return start
-
-
-def _check_stated(parsed: ParsedQuestion) -> tuple[float, float]:
-    """The position stated in the question, refused (InvalidValueError) when no map can hold it."""
-    if parsed.at is None:
-        return (math.nan, math.nan)
-    return check_point(parsed.at[0], parsed.at[1], "the position stated in the question,")
 
 
 def _validate(ctx: ToolContext, x: float, y: float) -> str | None:

@@ -71,9 +71,7 @@ _STATUS_CODES = {
 }
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
-MemoryId = Annotated[
-    str, Path(description="a memory id as GET /v1/memories lists it", max_length=queries.MAX_ID_CHARS)
-]
+MemoryId = Annotated[str, Path(description="an id as GET /v1/memories lists it", max_length=queries.MAX_ID_CHARS)]
 
 
 class JSON(JSONResponse):
