@@ -59,12 +59,16 @@ from .errors import MemoryMismatchError, MetamemoryError
 from .memory_meta import (
     FORMAT_VERSION,
     IN_PROCESS_PREFIX,
+    PROGRESS_KEY,
     SERVER_PREFIXES,
     DamagedMemoryError,
     check_store_uri,
+    progress_count,
     read_meta,
+    recorded,
 )
 from .types import recording_of
+from .validate import mappable
 
 if TYPE_CHECKING:
     from .backends.base import Embedder
@@ -247,7 +251,7 @@ class MemoryDir:
 
     def _damaged_store(self, what: str) -> DamagedMemoryError:
         return DamagedMemoryError(
-            f"{self.root}: {META_FILE} records {self.stored_count()} stored segments but {what}; restore "
+            f"{self.root}: {META_FILE} records {recorded(self.meta)} but {what}; restore "
             f"the store from a backup, or rebuild the memory: `metamemory build RECORDING --memory "
             f"{self.root} --rebuild` (then build its other recordings again)"
         )
@@ -255,7 +259,7 @@ class MemoryDir:
     def _check_store_file(self) -> None:
         # before opening: opening a missing or empty Lite file would quietly create a fresh one
         path = self._lite_file()
-        if path is None or self.stored_count() == 0:
+        if path is None or max(self.stored_count(), progress_count(self.meta)) == 0:
             return
         if not path.exists():
             raise self._damaged_store(f"the store file {path} is missing")
@@ -264,10 +268,12 @@ class MemoryDir:
 
     def _check_store_count(self, store: MemoryStore) -> None:
         expected = self.stored_count()
-        if expected and self.meta["store_uri"].lower().startswith(IN_PROCESS_PREFIX):
+        if self.meta["store_uri"].lower().startswith(IN_PROCESS_PREFIX):
             return  # an in-process store starts empty by design
         if expected and (count := store.count()) < expected:
             raise self._damaged_store(f"the store {self.store_uri} holds only {count}")
+        if progress_count(self.meta) and not store.count():  # a killed build's store, lost
+            raise self._damaged_store(f"the store {self.store_uri} is now empty")
 
     @property
     def embedder(self) -> Embedder:
@@ -284,7 +290,7 @@ class MemoryDir:
         if self._topomap is None or count != self._topomap_count:
             from .topomap import TopoMap
 
-            ids, xyz, times = self.store.positions()
+            ids, xyz, times = mappable(*self.store.positions())
             recordings = [recording_of(i) for i in ids]
             self._topomap = TopoMap.load_or_build(self.root / TOPOMAP_FILE, ids, xyz, times, recordings)
             self._topomap_count = count
@@ -296,7 +302,7 @@ class MemoryDir:
 
     def last_position(self) -> tuple[float, float] | None:
         """Where the recording ended (the robot's last stored pose), or None for an empty memory."""
-        ids, xyz, _ = self.store.positions()
+        ids, xyz, _ = mappable(*self.store.positions())  # a pose no map holds is no place to start
         return (float(xyz[-1, 0]), float(xyz[-1, 1])) if len(ids) else None
 
     # ---- recordings -----------------------------------------------------------------------
@@ -332,6 +338,7 @@ class MemoryDir:
         entry.update(facts)
         entry["segments_stored"] = int(segments_stored)
         entry["complete"] = bool(complete)
+        entry.pop(PROGRESS_KEY, None)
         self.save_meta()
 
     @property

@@ -38,6 +38,7 @@ from ..types import (
     TimeValue,
     recording_of,
 )
+from ..validate import check_point
 from .final_answer import FinalValue
 from .localizing import landmark_finder, localize_answer
 from .planner import RulePlanner
@@ -415,7 +416,8 @@ def route_start(
     if at is not None:
         start = RouteStart(float(at[0]), float(at[1]), "at")
     elif parsed.at is not None:
-        start = RouteStart(float(parsed.at[0]), float(parsed.at[1]), "question")
+        x, y = check_point(parsed.at[0], parsed.at[1], "the position stated in the question,")
+        start = RouteStart(x, y, "question")  # checked: a parse never hands the map an impossible start
     elif parsed.start:
         xy = (landmarks or {}).get("start")
         if xy is None and landmarks is None:

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from ..errors import MetamemoryError
-from ..redact import install_log_filter, redact_argv, register_secret, scrub, secrets_in_argv
+from ..redact import ScrubbingStream, install_log_filter, redact_argv, register_secret, scrub, secrets_in_argv
 from .ask import add_ask, add_route, cmd_ask, cmd_route, format_answer
 from .build import add_build, cmd_build
 from .common import EPILOG, add_backend_flags, backend_settings, log
@@ -27,7 +27,7 @@ from .evaluate import add_eval, cmd_eval
 from .inspect import add_inspect, cmd_inspect
 from .mcp import add_mcp
 from .serve import add_serve, cmd_serve
-from .terminal import terminal_safe
+from .terminal import native_output_to_stderr, terminal_safe
 
 
 class _Parser(argparse.ArgumentParser):
@@ -97,6 +97,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if getattr(args, "protocol_stdout", False):  # `mcp`: stdout is the protocol (scrubbed per message)
+        return _run(args)
+    # the one boundary of the CLI's output: whatever a command prints passes scrub(), and what
+    # native code (the store engine) writes to fd 1 goes to stderr, not into the command's output
+    out, err = sys.stdout, sys.stderr
+    with native_output_to_stderr() as real_out:
+        sys.stdout, sys.stderr = ScrubbingStream(real_out), ScrubbingStream(err)
+        try:
+            return _run(args)
+        finally:
+            sys.stdout, sys.stderr = out, err
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args) or 0)
     except MetamemoryError as exc:

@@ -16,7 +16,15 @@ from typing import Any
 
 from ..errors import MetamemoryError
 from ..replies import MAX_MODEL_CALLS, failure_json, no_route_message, route_json
-from .common import add_backend_flags, backend_settings, check_backend_limits, log, positive_int
+from ..validate import InvalidValueError, check_point
+from .common import (
+    add_backend_flags,
+    backend_settings,
+    check_backend_limits,
+    log,
+    positive_int,
+    warn_unfinished,
+)
 from .terminal import terminal_safe
 
 #: model calls (agent LLM + the tools' VLM/LLM) one question may spend, unless --max-model-calls
@@ -32,7 +40,10 @@ def _xy(text: str) -> tuple[float, float]:
         parts = []
     if len(parts) not in (2, 3):
         raise argparse.ArgumentTypeError(f"expected X,Y (metres), e.g. 12.5,-3, got {text!r}")
-    return parts[0], parts[1]
+    try:
+        return check_point(parts[0], parts[1], "position")
+    except InvalidValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _now(text: str) -> Any:
@@ -230,6 +241,7 @@ def _ask(args: argparse.Namespace) -> int:
             import_dependencies()  # here rather than in the store's thread, which waits for Milvus
         finally:
             store_opened()
+        warn_unfinished(memory)
         if vlm is None:
             log.info("no --vlm: candidates are checked against their captions and maps are read by rule")
         answer = answer_question(

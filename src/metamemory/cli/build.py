@@ -90,7 +90,7 @@ def positive_seconds(text: str) -> float:
 def cmd_build(args: argparse.Namespace) -> int:
     from ..backends.registry import resolve
     from ..building.pipeline import BuildIncompleteError, build_memory
-    from ..building.resume import adopt_grown_recording
+    from ..building.resume import adopt_grown_recording, check_captions_settings
     from ..memory import META_FILE, Memory
     from ..recordings import open_recording
 
@@ -110,6 +110,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     recording = open_recording(
         args.recording, format=args.format, clip_to_poses=args.clip_to_poses, **options
     )
+    check_captions_settings(recording, args.segment_seconds, args.consolidate)  # before memory.json
     backend_options = settings.backend_options()
     memdir = Path(args.memory)
     embedder_spec = settings.embedder
@@ -149,6 +150,15 @@ def cmd_build(args: argparse.Namespace) -> int:
         f"{state}: {stats.added} segments added, {stats.already_stored} already stored, "
         f"{stats.consolidated} idle consolidated, {stats.unreadable_frames} unreadable frames, {total} memories in {memdir} ({stats.seconds:.1f} s)"
     )
+    if stats.rejected_segments:
+        print(
+            f"rejected: {stats.rejected_segments} segments left out, their values cannot be stored "
+            f"(first: {stats.first_rejection})"
+        )
+    if duplicates := getattr(recording, "duplicates", 0):
+        print(f"duplicates: {duplicates} entries repeated in {recording.path.name} are stored once")
+    if stats.captions_cut:
+        print(f"cut: {stats.captions_cut} captions longer than the limit were cut")
     if stats.depth_segments:
         print(f"depth: kept for {stats.depth_segments} of the added segments (things are localised from it)")
     if stats.interrupted:
