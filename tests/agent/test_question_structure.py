@@ -140,11 +140,11 @@ def test_a_need_for_something_to_do_is_a_need() -> None:
 
 
 def test_a_caption_that_quotes_a_name_reads_a_sign_one_that_names_it_is_there() -> None:
-    from metamemory.agent.planner import _names_unquoted
+    from metamemory.tools.caption_match import names_unquoted
 
-    assert _names_unquoted("This is the Boat House kitchen. A sign: 'Hall 9'.", "Boat House")
-    assert not _names_unquoted("A corridor. There is a sign saying 'Boat House'.", "Boat House")
-    assert not _names_unquoted('A corridor with a sign that says "Boat House"', "boat house")
+    assert names_unquoted("This is the Boat House kitchen. A sign: 'Hall 9'.", "Boat House")
+    assert not names_unquoted("A corridor. There is a sign saying 'Boat House'.", "Boat House")
+    assert not names_unquoted('A corridor with a sign that says "Boat House"', "boat house")
 
 
 @pytest.mark.parametrize(

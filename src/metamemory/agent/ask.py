@@ -97,10 +97,8 @@ def answer_question(
     if planner == "llm" and llm is None:
         raise MetamemoryError("--planner llm needs an LLM: pass --llm (e.g. openai:gpt-4o)")
     kind = question_kind(question)
-    early = None
-    if kind in (BINARY, TEXT):  # the parse's relation may make it a where question ("what's the bench west of X")
-        early = parse_question(question)
-        kind = early.kind
+    early = parse_question(question) if kind in (BINARY, TEXT) else None  # its relation may ask where
+    kind = early.kind if early is not None else kind
     if now is not None:
         parse_now(now)  # a bad value fails before any work
     asked = question

@@ -16,7 +16,6 @@ Every step, the parse, the corrections and the scored candidates are in the trac
 from __future__ import annotations
 
 import math
-import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -25,6 +24,7 @@ from typing import Any
 from ..compass import unit_vector
 from ..language.chunk import noun_phrase
 from ..language.parse import ParsedQuestion, parse_question
+from ..tools.caption_match import names_unquoted
 from ..tools.context import ToolContext
 from ..tools.mi import memory_integration
 from ..tools.results import Candidate, MiResult
@@ -168,10 +168,7 @@ class RulePlanner(Grounding):
         if not hits:
             return None
         ranked = [s.candidate for s in score(hits, self.relevance(hits, [name]))]
-        # a caption that quotes the name reads a sign of it; one that names it in its own words says
-        # the camera is there ("This is the Admin Pantry kitchen" vs "a sign saying 'Admin Pantry'")
-        there = [c for c in ranked if _names_unquoted(c.caption, name)]
-        ranked = there or ranked
+        ranked = [c for c in ranked if names_unquoted(c.caption, name)] or ranked  # there, not its sign
         best = ranked[0]
         group = [c for c in ranked if c.verified and math.dist(c.position, best.position) <= PLACE_SPREAD]
         group = group if best.verified and group else [best]
@@ -433,12 +430,6 @@ class RulePlanner(Grounding):
         located["start"] = Place(name, first.x, first.y, (first.id,))
         if second is not None:
             located["end"] = Place(name, second.x, second.y, (second.id,))
-
-
-def _names_unquoted(caption: str, name: str) -> bool:
-    """Does ``caption`` name ``name`` outside quotation marks?"""
-    bare = re.sub(r"'[^']*'|\"[^\"]*\"", " ", caption).lower()
-    return f" {name.lower()} " in f" {re.sub(r'[^a-z0-9 ]', ' ', bare)} "
 
 
 def _point(c: Candidate) -> dict[str, Any]:

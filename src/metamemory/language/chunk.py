@@ -39,6 +39,7 @@ from .words import (
     colour,
     inflected_verb,
     readings,
+    wordset,
 )
 
 _TOKEN = re.compile(
@@ -180,12 +181,8 @@ def _body(toks: list[Token], i: int) -> int:
 
 def _reduced_relative(tok: Token, nxt: Token | None) -> bool:
     """A verb's -ing form after a noun and before a preposition opens a clause about the noun."""
-    return (
-        tok.low.endswith("ing")
-        and nxt is not None
-        and (nxt.low in PREPOSITIONS or nxt.low in ("around", "about", "away"))
-        and "VERB" in readings(tok.low)
-    )
+    after = nxt is not None and (nxt.low in PREPOSITIONS or nxt.low in ("around", "about", "away"))
+    return tok.low.endswith("ing") and after and "VERB" in readings(tok.low)
 
 
 def _clause_verb(tok: Token, nxt: Token | None, at_end: bool = False) -> bool:
@@ -214,9 +211,7 @@ def _starts(toks: list[Token], i: int) -> bool:
     return _premodifier(toks[i], toks[i + 1] if i + 1 < len(toks) else None) and not _verb_at(toks, i + 1)
 
 
-_SUBJECTS = frozenset(
-    ["i", "you", "we", "they", "he", "she", "it", "there", "someone", "somebody", "anyone", "anybody", "everyone"]
-)
+_SUBJECTS = wordset("i you we they he she it there someone somebody anyone anybody everyone")
 #: words that may stand between a subject and its verb
 _SUBJECT_FILLERS = frozenset(["last", "first", "just", "ever", "recently", "already", "once", "also", "have", "had"])
 

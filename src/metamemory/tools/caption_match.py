@@ -419,6 +419,13 @@ def nearest_name(name: str, names: Sequence[str], embedder: Embedder) -> tuple[s
     return (options[best], float(sims[best])) if sims[best] >= SYNONYM_SIM else None
 
 
+def names_unquoted(caption: str, name: str) -> bool:
+    """Does ``caption`` name ``name`` outside quotation marks? One that quotes it reads a sign of it
+    ("a sign saying 'Admin Pantry'"); one that names it in its own words says the camera is there."""
+    bare = re.sub(r"'[^']*'|\"[^\"]*\"", " ", caption).lower()
+    return f" {name.lower()} " in f" {re.sub(r'[^a-z0-9 ]', ' ', bare)} "
+
+
 def near_words(word: str, captions: Sequence[str], embedder: Embedder) -> set[str]:
     """The words of ``captions`` (lemmas) that are ``word`` or nearly mean it (cosine >=
     :data:`WORD_SIM`: "couch" for "sofa"); empty when none of them names it."""
