@@ -71,14 +71,16 @@ def test_an_origin_and_a_destination_around_another_thing_make_a_route(question,
     assert q.target in ("kiosk", "lamp")
 
 
-def test_a_superlative_measured_from_a_place_asks_for_the_nearest_to_it():
-    q = parse_question("Tell me the kiosk with the least distance from Hall 9.")
-    assert (q.target, q.landmark, q.nearest) == ("kiosk", "Hall 9", True)
-
-
-def test_the_place_in_the_possessive_before_a_superlative_is_the_landmark():
-    q = parse_question("The Boat House's closest kiosk - where is it?")
-    assert (q.target, q.landmark, q.nearest) == ("kiosk", "Boat House", True)
+@pytest.mark.parametrize(
+    "question,landmark",
+    [
+        ("Tell me the kiosk with the least distance from Hall 9.", "Hall 9"),  # measured from a place
+        ("The Boat House's closest kiosk - where is it?", "Boat House"),  # a possessive before a superlative
+    ],
+)
+def test_a_superlative_about_a_place_asks_for_the_nearest_to_it(question, landmark):
+    q = parse_question(question)
+    assert (q.target, q.landmark, q.nearest) == ("kiosk", landmark, True)
 
 
 def test_where_the_asker_is_is_the_origin_of_nearest():

@@ -90,8 +90,8 @@ def thing_item(item: str) -> bool:
     return not inflected_verb(head) and not (known and not known & {"NOUN", "PROPN"})  # "all be found"
 
 
-#: nouns of talk and of time a chatty list may hold: "a sec", "a min"
-_TALK = frozenset(["sec", "secs", "min", "mins", "minute", "question", "q", "one", "ones"])
+#: nouns of talk a chatty list may hold ("a quick q"; its times are TIME_WORDS: "a sec")
+_TALK = frozenset(["question", "q", "one", "ones"])
 
 
 def where_am_i(text: str) -> list[str] | None:

@@ -243,14 +243,12 @@ def mentions(sentence: str, *, asking: bool, lower: bool) -> list[Mention]:
     out: list[Mention] = []
     names = _names(toks, lower)
     for n, (i, j) in enumerate(names):
-        text = " ".join(t.text for t in toks[i:j])
-        text = re.sub(r"'s$", "", text)
-        span = (toks[i].start, toks[j - 1].end)
+        text, span = _name_at(toks, i, j)
         found = _cue_before(toks, i)
         before = sentence[: toks[i].start]
         if found is None:
-            nxt = names[n + 1] if n + 1 < len(names) else None
-            if nxt is not None and _cue_before(toks, nxt[0]) is not None and _cue_before(toks, nxt[0])[1] == Role.DESTINATION:
+            nxt = _cue_before(toks, names[n + 1][0]) if n + 1 < len(names) else None
+            if nxt is not None and nxt[1] == Role.DESTINATION:
                 out.append(Mention(text, span, Role.ORIGIN, ""))  # "Central Plaza to Student Center"
             elif toks[j - 1].text.endswith("'s") or (j < len(toks) and (toks[j].text == ":" or _superlative(toks[j].low))):
                 out.append(Mention(text, span, Role.NEAR, "'s"))  # "the Plaza's closest bin", "Room 121: where's"
@@ -271,7 +269,7 @@ def mentions(sentence: str, *, asking: bool, lower: bool) -> list[Mention]:
         out.append(Mention(text, span, role, words))
     # "between A and B": A starts, B ends
     for m in re.finditer(r"\bbetween\s+(?:the\s+)?", sentence, re.I):
-        after = [x for x in _between(sentence, m.end(), names, toks)]
+        after = _between(sentence, m.end(), names, toks)
         if len(after) == 2:
             out = [x for x in out if x.span not in (after[0].span, after[1].span)]
             out += [Mention(after[0].text, after[0].span, Role.ORIGIN, "between"),
@@ -281,12 +279,16 @@ def mentions(sentence: str, *, asking: bool, lower: bool) -> list[Mention]:
     return sorted(out, key=lambda x: x.span)
 
 
+def _name_at(toks: list[_Tok], i: int, j: int) -> tuple[str, tuple[int, int]]:
+    """The text (without a possessive 's) and the span of the name in tokens [i, j)."""
+    return re.sub(r"'s$", "", " ".join(t.text for t in toks[i:j])), (toks[i].start, toks[j - 1].end)
+
+
 def _between(sentence: str, at: int, names: list[tuple[int, int]], toks: list[_Tok]) -> list[Mention]:
     found = []
     for i, j in names:
         if toks[i].start >= at and len(found) < 2:
-            text = re.sub(r"'s$", "", " ".join(t.text for t in toks[i:j]))
-            found.append(Mention(text, (toks[i].start, toks[j - 1].end), Role.ORIGIN, "between"))
+            found.append(Mention(*_name_at(toks, i, j), Role.ORIGIN, "between"))
     if len(found) == 2 and not re.search(r"\band\b|&", sentence[found[0].span[1] : found[1].span[0]], re.I):
         return []
     return found

@@ -306,9 +306,10 @@ def parse_question(text: str) -> Question:
     others: list[str] = []
     # "Of the water dispensers, which is ...": one of several, named in the singular
     one_of = re.search(r"\b(?:which|one)\b", parts[qi], re.I) is not None
+    candidates = structural_targets(q)  # the things the sentence names, by its structure
     if found is None and not has_lead(q):  # a fragment without a lead ("closest tree"): its phrase
         own = fallback(q)
-        named = {head_of(c) for c in structural_targets(q)}
+        named = {head_of(c) for c in candidates}
         if own and not vague(Target(own)) and head_of(own) in named:  # a thing, not "have you come across it"
             found = Target(singular(own) if one_of else own)
     referred = False
@@ -326,7 +327,6 @@ def parse_question(text: str) -> Question:
         if thing is not None:
             found = Target(thing.text, FIND, context=found.context)
             sp.landmark = sp.landmark or place_of("in " + held.group("place"))  # a named place holds it
-    candidates = structural_targets(q)
     if not candidates:  # the clauses took every thing named: those the whole sentence names but as places
         places = {x.lower() for x in (start, end, sp.landmark, sp.start) if x}
         candidates = [c for c in structural_targets(parts[qi]) if c.lower() not in places]

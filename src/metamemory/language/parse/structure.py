@@ -46,6 +46,10 @@ def _named_thing(text: str, head: str) -> tuple[str, str] | None:
     return text, low
 
 
+#: a subject and copula after which a noun phrase is a predicate: "this is a weird ask"
+_PREDICATE_OPENERS = (["this", "is"], ["that", "is"], ["it", "is"])
+
+
 def structural_targets(q: str) -> list[str]:
     """The things a question sentence names, from its structure alone, in order: its noun phrases
     (verbs before their objects, words after a subject and its auxiliary are not nouns: "could you
@@ -62,9 +66,7 @@ def structural_targets(q: str) -> list[str]:
         # after a first thing, a phrase in a locative ("a harp anywhere in the library") says where
         located = bool(out) and any(w in LOCATIVE for w in before[-2:]) and not set(before[-2:]) & WH_WORDS
         named = _named_thing(phrase.text, phrase.head)
-        if before[-3:-1] in (["this", "is"], ["that", "is"], ["it", "is"]) or before[-2:] in (
-            ["this", "is"], ["that", "is"], ["it", "is"]
-        ):
+        if before[-3:-1] in _PREDICATE_OPENERS or before[-2:] in _PREDICATE_OPENERS:
             named = None  # "this is a weird ask", "it is no trouble": a predicate, no thing asked for
         if before[-1:] == ["no"]:
             named = None  # "no rush", "no worries": nothing asked for
