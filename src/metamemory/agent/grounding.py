@@ -12,12 +12,13 @@ from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from ..language.chunk import noun_phrases
+from ..language.needs import PURPOSES, purpose_texts
 from ..language.parse import ParsedQuestion
 from ..language.parse.structure import head_of
 from ..language.parse.target import TargetKind
 from ..language.spelling import correct
 from ..language.words import colour, readings
-from ..tools.caption_match import near_words, nearest_name
+from ..tools.caption_match import near_words, nearest_name, similarities
 from ..tools.context import caption_stats
 from .scoring import supported
 
@@ -25,6 +26,12 @@ if TYPE_CHECKING:
     from ..tools.context import ToolContext
     from ..tools.results import Candidate
     from ..trace import Trace
+
+
+#: a need the needs table's cue words miss is the table's need nearest in meaning from this cosine on
+#: (all-MiniLM-L6-v2, "somewhere to <need>" against "somewhere to <cue>: <things>": "plug in my
+#: laptop" / charge 0.52, "use the loo" / restroom 0.47; "get a bite" / exercise 0.47 is a miss)
+NEED_SIM = 0.45
 
 
 class Grounding:
@@ -80,6 +87,19 @@ class Grounding:
             return q
         self.trace.note("note", f"grounded: {q.target!r} is no word of the memory's captions; {other!r} is")
         return replace(q, target=other, query=other)
+
+    def meet_need(self, q: ParsedQuestion) -> ParsedQuestion:
+        """A need no cue word of the needs table names ("somewhere to plug in my laptop") met by
+        the things of the table's need nearest in meaning (by the embedder), when near enough."""
+        if q.target_kind != TargetKind.NEED or not q.need or q.alternatives:
+            return q
+        sims = similarities(f"somewhere to {q.need}", purpose_texts(), self.ctx.memory.embedder)
+        best = max(range(len(sims)), key=sims.__getitem__)
+        if sims[best] < NEED_SIM:
+            return q
+        cue, things = PURPOSES[best]
+        self.trace.note("note", f"need: {q.need!r} reads as {cue!r} (cosine {sims[best]:.2f}): {', '.join(things)}")
+        return replace(q, alternatives=list(things))
 
     def _captions_name(self, q: ParsedQuestion, vocabulary: Any) -> ParsedQuestion:
         """The target named as the captions name it (:meth:`_as_captions_say`); unchanged when it

@@ -234,7 +234,7 @@ class RulePlanner(Grounding):
         """Answer a question: its text, or its parse (the caller's one parse of it)."""
         q = parse_question(question) if isinstance(question, str) else question
         self.trace.note("note", f"parsed: {q.to_json()}")
-        q = self.name_things(self.ground(self._correct(q)))
+        q = self.name_things(self.meet_need(self.ground(self._correct(q))))
         if q.things:
             from .local import answer_local
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from .words import content_words, tokens
 
-#: (cue lemmas that must all appear, things that meet the need)
-NEEDS: tuple[tuple[frozenset[str], tuple[str, ...]], ...] = tuple(
-    (frozenset(cues.split()), tuple(t.strip() for t in things.split(",")))
+#: (what the need is, as written; things that meet it)
+PURPOSES: tuple[tuple[str, tuple[str, ...]], ...] = tuple(
+    (cues, tuple(t.strip() for t in things.split(",")))
     for cues, things in (
         ("sit", "bench, chair, sofa, couch, seat, stool"),
         ("seat", "bench, chair, sofa, couch, seat"),
@@ -62,7 +62,6 @@ NEEDS: tuple[tuple[frozenset[str], tuple[str, ...]], ...] = tuple(
         ("bleed", "first aid kit"),
         ("cut finger", "first aid kit"),
         ("first aid", "first aid kit"),
-        ("bleed", "first aid kit"),
         ("police", "emergency call box, emergency phone, police"),
         ("emergency", "emergency call box, emergency phone, first aid kit, fire extinguisher"),
         ("charge", "charging station, power outlet"),
@@ -96,6 +95,17 @@ NEEDS: tuple[tuple[frozenset[str], tuple[str, ...]], ...] = tuple(
         ("water plant", "potted plant, water dispenser"),
     )
 )
+#: (cue lemmas that must all appear, things that meet the need)
+NEEDS: tuple[tuple[frozenset[str], tuple[str, ...]], ...] = tuple(
+    (frozenset(cues.split()), things) for cues, things in PURPOSES
+)
+
+
+def purpose_texts() -> list[str]:
+    """Each need of the table said as a sentence, with the things that meet it ("somewhere to
+    withdraw: ATM, bank"), for matching a need the cue words miss by meaning (the agent's
+    grounding does it with the memory's embedder: "pull some money out" is a withdrawal)."""
+    return [f"somewhere to {cues}: {', '.join(things)}" for cues, things in PURPOSES]
 
 
 def things_for(need: str) -> list[str]:

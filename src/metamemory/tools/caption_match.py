@@ -407,16 +407,20 @@ SYNONYM_SIM = 0.70
 def nearest_name(name: str, names: Sequence[str], embedder: Embedder) -> tuple[str, float] | None:
     """The one of ``names`` closest in meaning to ``name`` and its cosine, when that reaches
     :data:`SYNONYM_SIM` ("bookcase" -> "bookshelf"); None otherwise."""
-    import numpy as np
-
     options = [n for n in dict.fromkeys(names) if n and n != name]
     if not options:
         return None
-    vectors = np.asarray(_CACHE.vectors(embedder, [name, *options]), dtype=float)
+    best, sim = max(zip(options, similarities(name, options, embedder), strict=True), key=lambda o: o[1])
+    return (best, sim) if sim >= SYNONYM_SIM else None
+
+
+def similarities(text: str, options: Sequence[str], embedder: Embedder) -> list[float]:
+    """The embedder's cosine of ``text`` to each of ``options`` (embeddings cached across calls)."""
+    import numpy as np
+
+    vectors = np.asarray(_CACHE.vectors(embedder, [text, *options]), dtype=float)
     vectors /= np.maximum(np.linalg.norm(vectors, axis=1, keepdims=True), 1e-12)
-    sims = vectors[1:] @ vectors[0]
-    best = int(np.argmax(sims))
-    return (options[best], float(sims[best])) if sims[best] >= SYNONYM_SIM else None
+    return [float(s) for s in vectors[1:] @ vectors[0]]
 
 
 def names_unquoted(caption: str, name: str) -> bool:

@@ -1,0 +1,49 @@
+"""A need the needs table's cue words miss is met by the table's need nearest in meaning."""
+
+from __future__ import annotations
+
+import pytest
+
+from metamemory.agent.ask import answer_question
+from metamemory.language.parse import parse_question
+from metamemory.memory import Memory
+from metamemory.types import MemoryRecord
+
+CAPTIONS = [
+    ((10.0, 0.0), "A charging station with several phone cables mounted on the wall."),
+    ((0.0, 10.0), "A wooden bench stands under the window."),
+    ((-10.0, 0.0), "A grey trash bin sits beside the door."),
+    ((0.0, -10.0), "A potted plant in the corner of a quiet corridor."),
+]
+
+
+@pytest.fixture(scope="module")
+def memory(tmp_path_factory):
+    from metamemory.backends.registry import resolve
+
+    embedder = resolve("embedder", "st:all-MiniLM-L6-v2")
+    mem = Memory.create(tmp_path_factory.mktemp("needs") / "mem", embedder.name, embedder.dimension, store_uri="memory://", embedder=embedder)
+    vectors = embedder.embed([c for _, c in CAPTIONS])
+    mem.store.add(
+        [
+            MemoryRecord(f"n-{i:06d}", c, v, 100.0 + 3 * i, 98.5 + 3 * i, 101.5 + 3 * i, x, y, recording_id="n", segment_index=i)
+            for i, (((x, y), c), v) in enumerate(zip(CAPTIONS, vectors, strict=True))
+        ]
+    )
+    yield mem
+    mem.close()
+
+
+def test_a_need_in_words_the_table_lacks_is_met_by_meaning(memory):
+    question = "Is there somewhere I can plug in my laptop?"
+    parsed = parse_question(question)
+    assert parsed.need and not parsed.alternatives  # no cue word of the table: only meaning can help
+    answer = answer_question(memory, question, planner="rules")
+    assert answer.position == (10.0, 0.0), answer.reasoning
+    assert any("need: " in step.content and "charging station" in step.content for step in answer.trace.steps)
+
+
+def test_a_need_the_table_names_keeps_its_things(memory):
+    answer = answer_question(memory, "Where can I throw away this wrapper?", planner="rules")
+    assert answer.position == (-10.0, 0.0), answer.reasoning
+    assert not any(step.content.startswith("need: ") for step in answer.trace.steps)
