@@ -7,7 +7,7 @@ import pytest
 from metamemory.agent.ask import answer_question
 from metamemory.language.parse import parse_question
 from metamemory.memory import Memory
-from metamemory.types import MemoryRecord
+from metamemory.types import NOT_SEEN, MemoryRecord
 
 CAPTIONS = [
     ((10.0, 0.0), "A charging station with several phone cables mounted on the wall."),
@@ -47,3 +47,9 @@ def test_a_need_the_table_names_keeps_its_things(memory):
     answer = answer_question(memory, "Where can I throw away this wrapper?", planner="rules")
     assert answer.position == (-10.0, 0.0), answer.reasoning
     assert not any(step.content.startswith("need: ") for step in answer.trace.steps)
+
+
+def test_a_need_whose_things_the_memory_never_saw_is_not_seen(memory):
+    # a printer meets the need; no caption shows one (a bench, a bin, a plant, a charging station do)
+    answer = answer_question(memory, "Is there somewhere I could print a document?", planner="rules")
+    assert answer.position is None and answer.reason.startswith(NOT_SEEN), answer.reasoning

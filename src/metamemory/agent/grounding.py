@@ -164,10 +164,11 @@ class Grounding:
 
     @staticmethod
     def _judged(q: ParsedQuestion) -> bool:
-        """Can support decide this question: a thing asked for by name? (An event is no thing to see;
-        a need is matched through the things the needs table says meet it, too loosely to refuse on:
-        a need is answered with the best that meets it.)"""
-        return q.target_kind == TargetKind.FIND
+        """Can support decide this question: a thing asked for by name, or a need some known things
+        meet (supported when one of them is seen: "somewhere to print" and no printer anywhere is
+        not seen)? An event is no thing to see; a need no known thing meets is answered with the
+        best the captions say."""
+        return q.target_kind == TargetKind.FIND or (q.target_kind == TargetKind.NEED and bool(q.alternatives))
 
 
 def _grounded(text: str, vocabulary: Any) -> bool:

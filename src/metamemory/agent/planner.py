@@ -304,14 +304,19 @@ class RulePlanner(Grounding):
                 self.ctx, ranked, target, find=q.intent == "find" and not (q.nearest or located),
                 before=asks_before(q.text), trace=self.trace,
             )
-        runners_up = [s.candidate.id for s in ranked if s is not best and s.tier >= best.tier][:MAX_RUNNERS_UP]
+        relation = relation_of(q, origin, located)
+        # the localiser weighs the things the runners-up saw: the next best, and those where the
+        # robot stood best for the relation (it ranked by where the robot stood, not the things)
+        rivals = [s for s in ranked if s is not best and s.tier >= best.tier]
+        closest = sorted(rivals, key=lambda s: relation.value(s.candidate.position))[:MAX_RUNNERS_UP] if relation else []
+        runners_up = list(dict.fromkeys(s.candidate.id for s in [*rivals[:MAX_RUNNERS_UP], *closest]))
         return PlanResult(
             best.candidate.position,
             [best.candidate.id, *evidence],
             _explain(best, target),
             landmarks=landmarks,
             runners_up=runners_up,
-            relation=relation_of(q, origin, located),
+            relation=relation,
             standing=standing,
         )
 

@@ -162,6 +162,8 @@ def _body(toks: list[Token], i: int) -> int:
             break
         if j > i and toks[j - 1].low in _SUBJECTS and _after_subject(toks, j):
             break  # "Someone *left* a guitar": the subject's verb
+        if j > i and nxt is not None and nxt.low in _OBJECT_DETERMINERS and _clause_verb(tok, nxt):
+            break  # "some lab *keeps* a microscope": a verb's -s form before its object
         if j > i and _reduced_relative(tok, nxt):
             break  # "a dog *running* around", "a cat hiding in the cafeteria"
         if j > i and inflected_verb(tok.low) and (nxt is None or nxt.kind == "punct" or nxt.low in _PARTICLES or nxt.low in PREPOSITIONS):
@@ -180,8 +182,9 @@ def _body(toks: list[Token], i: int) -> int:
 
 
 def _reduced_relative(tok: Token, nxt: Token | None) -> bool:
-    """A verb's -ing form after a noun and before a preposition opens a clause about the noun."""
-    after = nxt is not None and (nxt.low in PREPOSITIONS or nxt.low in ("around", "about", "away"))
+    """A verb's -ing form after a noun and before a preposition or its object's determiner opens a
+    clause about the noun ("a dog *running* around", "a room *holding* a first aid kit")."""
+    after = nxt is not None and (nxt.low in PREPOSITIONS or nxt.low in ("around", "about", "away") or _opens_object(nxt))
     return tok.low.endswith("ing") and after and "VERB" in readings(tok.low)
 
 
@@ -193,7 +196,7 @@ def _clause_verb(tok: Token, nxt: Token | None, at_end: bool = False) -> bool:
         return False
     if nxt is None or nxt.kind == "punct":
         return at_end
-    return nxt.low in PREPOSITIONS or nxt.low in SUPERLATIVES or nxt.low.endswith("ly")
+    return nxt.low in PREPOSITIONS or nxt.low in SUPERLATIVES or nxt.low.endswith("ly") or nxt.low in _OBJECT_DETERMINERS
 
 
 def _pair(before: Token, after: Token) -> bool:
@@ -320,11 +323,11 @@ def _verb_at(toks: list[Token], i: int) -> bool:
 def _no_start(toks: list[Token], i: int) -> bool:
     """A word that opens no phrase though it could be a noun: the first word of a complex
     preposition ("*relative* to"), a clause's verb right after its subject phrase ("which sofa *lies*
-    on the way")."""
+    on the way", "a room *holding* a kit")."""
     nxt = toks[i + 1] if i + 1 < len(toks) else None
     if nxt is not None and f"{toks[i].low} {nxt.low}" in COMPLEX_PREPOSITIONS:
         return True
-    return i > 0 and _nominal(toks[i - 1]) and _clause_verb(toks[i], nxt)
+    return i > 0 and _nominal(toks[i - 1]) and (_clause_verb(toks[i], nxt) or _reduced_relative(toks[i], nxt))
 
 
 def _phrase_at(toks: list[Token], i: int) -> tuple[Phrase, int] | None:

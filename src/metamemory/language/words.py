@@ -70,6 +70,9 @@ TIME_WORDS = wordset(
     saturday sunday mondays tuesdays wednesdays thursdays fridays saturdays sundays weekend lunchtime"""
 )
 
+#: nouns of a relative position, not of things: "on one side of me", "on the other", "right in front"
+RELATIONAL_NOUNS = wordset("side sides other others front back left right middle top bottom rear edge")
+
 #: nouns of talk, not of things: "I need your help", "quick question", "if it's no trouble"
 ABSTRACT = wordset("help question favour favor trouble idea way thing things stuff moment bother hand look")
 
@@ -120,13 +123,29 @@ _CONTRACTIONS = [
 _WORD = re.compile(r"[a-z0-9]+(?:[-'][a-z0-9]+)*")
 
 
+_NOUN_S = re.compile(r"\b([a-z]+)'s(?=\s+([a-z]+)\b)")
+
+
+def _noun_s(m: re.Match[str]) -> str:
+    """A noun's "'s" is "is" before a word no possessed thing can be: a closed-class word, a
+    superlative, a verb or adverb alone ("which bin's closest", "the mug's still there"); else a
+    possessive ("the bin's lid")."""
+    after = m.group(2).lower()
+    kinds = readings(after)
+    if after in STOP_WORDS or after.endswith("est") or (kinds and kinds <= {"VERB", "ADV"}):
+        return f"{m.group(1)} is"
+    return m.group(0)
+
+
 def normalise(text: str) -> str:
     """Typographic quotes, minus signs and full-width punctuation made ASCII; contractions expanded
-    ("what's" -> "what is", "I'd" -> "I would"); whitespace collapsed."""
+    ("what's" -> "what is", "I'd" -> "I would", "the bin's closest" -> "the bin is closest");
+    whitespace collapsed."""
     text = text.translate(_QUOTES)
     text = re.sub(r"[\u2013\u2014](?=\d)", "-", text)
     for pattern, repl in _CONTRACTIONS:
         text = pattern.sub(repl, text)
+    text = _NOUN_S.sub(_noun_s, text)
     return re.sub(r"\s+", " ", text).strip()
 
 

@@ -17,7 +17,7 @@ DIR = DIRECTION_WORD
 NEAR = (
     r"right\s+next\s+to|next\s+to|in\s+front\s+of|close\s+to|closest\s+to|nearest\s+to|near(?:\s+to)?|"
     r"beside|besides|behind|opposite(?:\s+to)?|across\s+from|adjacent\s+to|by\s+the\s+side\s+of|"
-    r"alongside|outside(?:\s+of)?|around(?!\s+here\b)|nearby"
+    r"alongside|outside(?:\s+of)?|around(?!\s+(?:here|with|for|to|of|in|on|at|that|where)\b)|nearby"
 )
 # where a landmark name ends: punctuation, a new clause, another spatial marker, or "to <verb>"
 END = (
@@ -107,12 +107,22 @@ def singular(s: str) -> str:
     return f"{head} {last}" if head else last
 
 
+#: "what do I use to put out a fire", "what should we grab to ...": asks for the thing that meets a
+#: need (whatever the verb), so where one is
+INSTRUMENT_NEED = r"what\s+(?:do|can|could|should|would|might|shall)\s+(?:i|we)\s+[\w-]+(?:\s+(?:for|with))?\s+to\s+"
+
+
 def split_list(s: str) -> list[str]:
     """'a red chair, a green chair, and a black sofa' -> ['red chair', 'green chair', 'black sofa'].
 
     Each item is reduced to its noun phrase ("a barrier all together" -> "barrier"); colour pairs
     ("black and white cat") are not split.
     """
+    return [named for named in map(_item, list_parts(s)) if named]
+
+
+def list_parts(s: str) -> list[str]:
+    """The pieces of a list, split at its commas and conjunctions (colour pairs kept whole)."""
     s = re.sub(rf"\b({COLOURS})\s+and\s+({COLOURS})\b", "\\1\0and\0\\2", s, flags=F)
     parts = re.split(
         r"\s*,\s*(?:and\s+|as\s+well\s+as\s+|plus\s+|along\s+with\s+)?"
@@ -120,14 +130,8 @@ def split_list(s: str) -> list[str]:
         s,
         flags=F,
     )
-    items = []
-    for p in parts:
-        p = re.sub(r"^(?:both|also|and|either)\s+", "", strip_punct(p.replace("\0", " ")), flags=F)
-        if p:
-            named = _item(p)
-            if named:
-                items.append(named)
-    return items
+    pieces = (re.sub(r"^(?:both|also|and|either)\s+", "", strip_punct(p.replace("\0", " ")), flags=F) for p in parts)
+    return [p for p in pieces if p]
 
 
 def _item(p: str) -> str:

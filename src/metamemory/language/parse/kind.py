@@ -25,7 +25,7 @@ from enum import StrEnum
 
 from ..timeref import stated_times
 from ..words import ABSTRACT, AUXILIARIES, STOP_WORDS, normalise, readings
-from .common import POLITE, F, sentences, strip_punct
+from .common import INSTRUMENT_NEED, POLITE, F, sentences, strip_punct
 
 
 class Kind(StrEnum):
@@ -137,6 +137,8 @@ def _lead(s: str, embedded: bool = False) -> str | None:
             return None
         if kind == BINARY:
             return _binary(s)
+        if kind == TEXT and re.match(INSTRUMENT_NEED, s, F):
+            return POSITION  # "What do I use to put out a fire?": the thing that meets the need
         if kind == TEXT and m.group().lower() == "what" and _names_a_thing(s[m.end() :]):
             return POSITION  # "What sofa is the shortest walk from Room 143?": which one, where
         return kind
@@ -179,7 +181,10 @@ def question_sentence(text: str) -> tuple[Kind, str]:
         return POSITION, ""
     norm = normalise(stated_times(text).text)
     parts = sentences(norm) or [norm]
-    for s in reversed(parts):
+    # a sentence that ends in a question mark asks before one that does not ("Where's the fridge?
+    # Have a great day.": the farewell is no yes/no question)
+    asking = [s for s in parts if s.rstrip().endswith("?")]
+    for s in [*reversed(asking), *(s for s in reversed(parts) if s not in asking)]:
         kinds = [k for clause in _clauses(strip_punct(s)) if (k := _lead(clause)) is not None]
         if kinds:
             # "is the sofa still there, where exactly?": a clause asking where makes it a where question

@@ -5,8 +5,18 @@ from __future__ import annotations
 import re
 
 from ..chunk import noun_phrases
-from ..words import ABSTRACT, PRONOUNS, TIME_WORDS, WH_WORDS, colour, inflected_verb, readings
-from .common import POLITE, F, clean_np, split_list, strip_punct
+from ..words import (
+    ABSTRACT,
+    PRONOUNS,
+    RELATIONAL_NOUNS,
+    TIME_WORDS,
+    WH_WORDS,
+    colour,
+    inflected_verb,
+    readings,
+    wordset,
+)
+from .common import POLITE, F, clean_np, list_parts, split_list, strip_punct
 
 _WHERE_AM_I = re.compile(
     # "where am I", "where on campus am I", "where exactly are we now"
@@ -42,10 +52,12 @@ _AROUND_ME = re.compile(
     F,
 )
 
-_PLACE = (
-    r"(?:room|place|area|spot|corner|space|office|zone|location|hall|hallway|corridor|lab|laboratory|"
-    r"section|part|region|building|floor|venue|site)s?"
+#: words for a place a question may ask for ("which room", "the spot where ...")
+PLACE_NOUNS = wordset(
+    "room place area spot corner space office zone location hall hallway corridor lab laboratory section part "
+    "region building floor venue site"
 )
+_PLACE = rf"(?:{'|'.join(sorted(PLACE_NOUNS))})s?"
 _HAS = (
     r"(?:(?:is\s+|has\s+)?got|has|have|had|contains?|containing|with|featuring|features|includes?|including|holds?|"
     r"(?:is\s+|are\s+)?equipped\s+with|where\s+(?:there\s+)?(?:is|are)|where\s+(?:i|you|we)\s+can\s+(?:see|find))"
@@ -86,12 +98,29 @@ def thing_item(item: str) -> bool:
     head = words[-1].removesuffix("'s")
     if colour(head) or head in TIME_WORDS or head in ABSTRACT or head in _TALK or head in PRONOUNS:
         return False
+    if head in RELATIONAL_NOUNS or head.removesuffix("s") in PLACE_NOUNS:  # "one side of me", "the spot"
+        return False
     known = readings(head)
     return not inflected_verb(head) and not (known and not known & {"NOUN", "PROPN"})  # "all be found"
 
 
 #: nouns of talk a chatty list may hold ("a quick q"; its times are TIME_WORDS: "a sec")
 _TALK = frozenset(["question", "q", "one", "ones"])
+
+
+def listed_things(text: str) -> list[str]:
+    """The things a list names, one per item: the item's noun phrase, or when that is no thing the
+    first one in the item that is ("on one side of me there's a blue sofa" -> "blue sofa")."""
+    things = []
+    for part in list_parts(text):
+        named = split_list(part)
+        if named and thing_item(named[0]):
+            things.append(named[0])
+            continue
+        phrase = next((p.text for p in noun_phrases(part) if thing_item(p.text)), None)
+        if phrase is not None:
+            things.append(phrase)
+    return things
 
 
 def where_am_i(text: str) -> list[str] | None:
@@ -108,7 +137,7 @@ def where_am_i(text: str) -> list[str] | None:
             continue
         m = next((m for m in (rule.match(piece) for rule in _SEEN_RULES) if m), None)
         (seen if m else other).append(_AROUND_ME.sub("", strip_punct(m.group("list") if m else piece)))
-    return [thing for piece in (seen or other) for thing in split_list(TOGETHER.sub("", piece))]
+    return [thing for piece in (seen or other) for thing in listed_things(TOGETHER.sub("", piece))]
 
 
 def which_place(sentence: str, asking: bool = True) -> tuple[str, list[str]] | None:
@@ -120,7 +149,7 @@ def which_place(sentence: str, asking: bool = True) -> tuple[str, list[str]] | N
     for rule in _WHICH_RULES:
         m = rule.match(s)
         if m:
-            things = [t for t in split_list(TOGETHER.sub("", m.group("list"))) if thing_item(t)]
+            things = listed_things(TOGETHER.sub("", m.group("list")))
             if things:
                 return clean_np(m.group("place")), things
     m = _WHICH_ANY.match(s)
@@ -130,10 +159,44 @@ def which_place(sentence: str, asking: bool = True) -> tuple[str, list[str]] | N
             return clean_np(m.group("place")), things
     m = _PLACE_HAS.search(s) if asking else None
     if m:
-        things = [t for t in split_list(TOGETHER.sub("", m.group("list"))) if thing_item(t)]
+        things = listed_things(TOGETHER.sub("", m.group("list")))
         # "an area with more than eight chairs" asks for some such place; "the room with the
         # printer" names one room by one thing in it
         indefinite = (m.group("det") or "").lower() in ("a", "an", "any", "some")
         if len(things) >= 2 or (things and indefinite):
             return clean_np(m.group("place")), things
     return None
+
+
+#: a question that asks which place it is, the things having been named before it: "Which office is
+#: it?", "what room was that", "where's that" (the last only with words saying they are together)
+_WHICH_IS_IT = re.compile(
+    rf"^(?:so\s+|and\s+)?(?:(?:which|what)\s+(?:[\w-]+\s+)?{_PLACE}\s+(?:is|was|would\s+be)"
+    r"|(?P<where>where(?:'s|\s+is|\s+was|\s+would)))\s+(?:it|that|this|they|those|these)\b",
+    F,
+)
+
+
+def listed_before(parts: list[str], asked_at: int) -> list[str] | None:
+    """Things named before a question that asks which place they are in ("Some office has a grey
+    key and a keycard on a desk. Which office is it?", "a black sofa by a brown table, what room
+    is that"; "that green key, which office is it in": one thing, asked where it is); None when
+    the question is no such question or nothing is named. Named places are not things."""
+    question = strip_punct(parts[asked_at])
+    before = [*parts[:asked_at]]
+    clause = re.match(r"^(?P<pre>.+),\s*(?P<ask>(?:so\s+|and\s+)?(?:which|what|where)\b.*)$", question, F)
+    if clause is not None:
+        before, question = [*before, clause.group("pre")], clause.group("ask")
+    m = _WHICH_IS_IT.match(question)
+    if m is None or not before or (m.group("where") and not any(TOGETHER.search(b) for b in before)):
+        return None
+    things = [
+        part
+        for b in before
+        for p in noun_phrases(TOGETHER.sub("", b))
+        for part in p.text.split(" with ")  # "a brown table with a plant": two things
+        if thing_item(part)
+        and not all(w[:1].isupper() or w.isdigit() for w in part.split(" "))  # a named place
+    ]
+    return things or None
+

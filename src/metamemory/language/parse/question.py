@@ -25,11 +25,11 @@ from typing import Any
 from ...errors import MetamemoryError
 from ..chunk import noun_phrase
 from ..needs import things_for
-from ..words import COLOURS, normalise, tokens
+from ..words import COLOURS, colour, normalise, tokens
 from .clauses import Spatial, on_the_way, place_in, place_of, route, spatial
 from .common import NUM, join, sentences, singular, strip_punct
 from .kind import POSITION, Kind, question_kind, with_relation
-from .local import TOGETHER, thing_item, where_am_i, which_place
+from .local import PLACE_NOUNS, TOGETHER, listed_before, listed_things, where_am_i, which_place
 from .places import indefinite, read_places, with_places
 from .position import extract_position
 from .structure import PLACE_WORDS, head_of, loose_colour, structural_targets
@@ -173,7 +173,10 @@ def _serving(text: str) -> list[str]:
     a memory shows ("a plaster" -> first aid kit, "some cash" -> ATM); [] for a thing itself."""
     head = text.split(" ")[-1].lower()
     served = things_for(head)
-    return [] if any(head in t.lower().split() for t in served) else served
+    if any(head in t.lower().split() for t in served):
+        return []
+    tint = [w for w in text.split(" ") if colour(w.lower())]  # "a silver fridge": a silver refrigerator
+    return [" ".join([*tint, t]) for t in served]
 
 
 def _place_need(found: Target) -> str | None:
@@ -287,6 +290,10 @@ def parse_question(text: str) -> Question:
             confidence["things"] = 1.0
             return result("local", "which_place", f"{place[0]} with {join(place[1])}", things=place[1])
 
+    listed = listed_before(parts, asked_at) or []
+    if len(listed) >= 2:  # "A bench, a lamp and a bin all in one spot. Where's that?"
+        confidence["things"] = 0.8
+        return result("local", "which_place", "place with " + join(listed), things=listed)
     qi = pick_question(parts)
     q, context = parts[qi], parts[:qi] + parts[qi + 1 :]
     named_places = read_places(q, context)  # the places named, by the words that govern them
@@ -299,6 +306,8 @@ def parse_question(text: str) -> Question:
             sp.nearest = 0.6
     q = spatial(q, sp)
     found = target(q)
+    if listed and found is not None and head_of(found.text) in PLACE_NOUNS:  # "that key, which office is it in"
+        found = Target(listed[0])
     for i, c in enumerate(context):
         context[i] = spatial(c, sp)  # the question's own clauses came first and win
         if vague(found):  # "I need to print a poster. Where should I go?"
@@ -364,8 +373,7 @@ def parse_question(text: str) -> Question:
         found = Target(fallback(q) or fallback(work) or strip_punct(norm) or norm)
         confidence["target"] = 0.4
     found, on_route, start, end = with_places(named_places, found, candidates, on_route, start, end, sp)
-    listed = object_list(q) if not (on_route or sp.direction or sp.landmark or sp.nearest) else []
-    listed = [t for t in listed if thing_item(t)]
+    listed = listed_things(object_list(q)) if not (on_route or sp.direction or sp.landmark or sp.nearest) else []
     if len(listed) > 2 or (len(listed) == 2 and TOGETHER.search(q)):
         # "Where can I find a chair, a table and a lamp?": one place shows them all
         confidence["things"] = 0.8

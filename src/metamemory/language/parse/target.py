@@ -25,7 +25,7 @@ from ..words import (
     lemma,
     tokens,
 )
-from .common import POLITE, TRAIL, F, clean_np, split_list, strip_punct
+from .common import INSTRUMENT_NEED, POLITE, TRAIL, F, clean_np, list_parts, split_list, strip_punct
 from .structure import OF_HEADS, PLACE_WORDS, head_of
 
 
@@ -112,11 +112,13 @@ _LEADS: list[tuple[TargetKind, re.Pattern[str]]] = [
             rf"where\s+(?:can|could|would|might|should|shall|do|may)\s+{_I}\s+(?:go\s+(?:to\s+)?)?(?P<need>.*)",
         ),
         (NEED, rf"where\s+{_I}\s+(?:can|could|might|may)\s+(?P<need>.+)"),  # "where I can call the police"
+        (NEED, INSTRUMENT_NEED + r"(?P<need>.+)"),
         (
             NEED,
-            r"(?:is\s+there\s+)?(?P<place>somewhere|anywhere|someplace|a\s+place|a\s+spot)\s+"
+            r"(?:is\s+there\s+)?(?P<place>somewhere|anywhere|someplace|(?:a|any|some|one)\s+(?:place|spot|area))"
+            r"(?:\s+(?!to\b|where\b|i\b|we\b)[a-z-]+)?\s+"  # "somewhere comfy to lie down"
             r"(?:(?:around|near|close\s+to)\s+(?:here|me|us|by)\s+|nearby\s+|close\s+by\s+|here\s+)?(?:where\s+)?"
-            r"(?:i|we)\s+(?:can|could|might|may)\s+(?P<need>.+)",
+            r"(?:(?:i|we)\s+(?:can|could|might|may)|to)\s+(?P<need>.+)",
         ),
         (NEED, r"(?:i|we)\s+(?:need|want|would\s+like|have|wish)\s+to\s+(?P<need>.+)"),
         (
@@ -287,8 +289,13 @@ def _target_at(s: str) -> Target | None:
         if infinitive and phrase.text.split(" ")[-1].lower() in PLACE_WORDS:  # "a good place to sit"
             need = _NEED_TAIL.sub("", clean_np(_POSSESSIVE.sub("", infinitive.group("need"))))
             return Target(f"place to {need}", NEED, need=need) if need else None
-        items = split_list(rest)
-        if len(items) == 2 and phrase.text == items[0] and re.search(r"\s(?:and|or|&)\s", rest):
+        items, parts = split_list(rest), list_parts(rest)
+        if (
+            len(items) == 2
+            and phrase.text == items[0]
+            and clean_np(parts[0]).lower() == phrase.text.lower()  # not "the couch sitting by a bin and a table"
+            and re.search(r"\s(?:and|or|&)\s", rest)
+        ):
             return Target(" and ".join(items), FIND)  # "the chairs and tables": both
         return Target(phrase.text, FIND, context=phrase.context)
     need = _NEED_TAIL.sub("", clean_np(_NEED_TAIL.sub("", _POSSESSIVE.sub("", m.group("need").strip()))))
@@ -300,12 +307,7 @@ def _target_at(s: str) -> Target | None:
         return Target(phrase.text, FIND, context=phrase.context) if phrase is not None else None
     # "grab a snack from a vending machine", "refill my bottle at a water dispenser": the thing the
     # need is met at (or with) is named
-    named = re.search(
-        r"\b(?:(?:get|grab|buy|pick\s+up|fetch|collect|withdraw|borrow)\b.*?\bfrom|at|using)\s+"
-        r"(?:a|an|the|some|one\s+of\s+the)\s+(?P<thing>.+)$",
-        need,
-        F,
-    )
+    named = re.search(r"\b(?:from|at|using)\s+(?:a|an|the|some|one\s+of\s+the)\s+(?P<thing>.+)$", need, F)
     thing = noun_phrase(named.group("thing")) if named else None
     if thing is not None and (thing.head in PEOPLE or thing.head in TIME_WORDS):
         thing = None  # "somewhere to meet at the weekend"
@@ -335,15 +337,16 @@ def demonstrated(q: str, found: Target, context: list[str]) -> Target:
     return found
 
 
-def object_list(q: str) -> list[str]:
-    """The things after a find lead ("a chair, a table and a lamp" -> three)."""
+def object_list(q: str) -> str:
+    """What follows a find lead, where a list of things stands ("a chair, a table and a lamp");
+    "" when the question has no find lead."""
     s = strip_punct(POLITE.sub("", q)) + " "
     for kind, rest in _leads(s):  # the lead the target comes from
         if _target_at(rest) is None:
             continue
         found = _lead(rest)
-        return split_list(TRAIL.sub("", rest[found[1].end() :].strip())) if kind == FIND and found else []
-    return []
+        return TRAIL.sub("", rest[found[1].end() :].strip()) if kind == FIND and found else ""
+    return ""
 
 
 def resolve(found: Target, context: list[str]) -> Target:
@@ -411,10 +414,12 @@ def fallback(text: str) -> str:
 
 
 def pick_question(sentences: list[str]) -> int:
-    """Index of the sentence that asks (the last with a lead, else the last with a '?')."""
-    for i in range(len(sentences) - 1, -1, -1):
-        if _leads(strip_punct(sentences[i]) + " "):
-            return i
+    """Index of the sentence that asks: the last with a lead and a '?', else the last with a lead,
+    else the last with a '?' ("Where's the printer? I have to print my pass." asks where)."""
+    for asking in (True, False):
+        for i in range(len(sentences) - 1, -1, -1):
+            if (not asking or sentences[i].endswith("?")) and _leads(strip_punct(sentences[i]) + " "):
+                return i
     for i in range(len(sentences) - 1, -1, -1):
         if sentences[i].endswith("?"):
             return i
