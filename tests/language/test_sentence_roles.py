@@ -88,3 +88,8 @@ def test_a_things_colour_reaches_what_stands_for_it() -> None:
 
 def test_a_list_inside_a_reduced_relative_is_not_the_target() -> None:
     assert parse_question("where's the lamp standing by a desk and a chair").target == "lamp"
+
+
+def test_asking_where_a_thing_used_to_be_is_a_feature_of_the_parse() -> None:
+    assert parse_question("Where was the kettle before?").before
+    assert not parse_question("Where is the kettle now?").before

@@ -18,7 +18,6 @@ one run does not supersede its own sightings, so single-visit memories answer as
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -105,14 +104,6 @@ def _facing(a: MemoryRecord, b: MemoryRecord) -> bool:
 #: the best-ranked verified candidates whose standing is judged (one check per later look each)
 MAX_STANDING_CHECKS = 4
 #: words that ask where a thing was before, not where it is
-PAST = re.compile(r"\b(before|previously|used\s+to\s+be|originally|at\s+first|formerly)\b", re.IGNORECASE)
-
-
-def asks_before(question: str) -> bool:
-    """Whether ``question`` asks where a thing used to be ("Where was the toolbox before?")."""
-    return bool(PAST.search(question))
-
-
 def choose_standing(
     ctx: ToolContext, ranked: list[Scored], target: str, *, find: bool, before: bool, trace: Trace | None = None
 ) -> tuple[Scored, Standing | None]:

@@ -33,7 +33,7 @@ from ..tools.ssr import semantic_retrieval
 from ..topomap import bearing_deg
 from ..trace import Trace
 from ..types import NOT_SEEN
-from .change import Standing, asks_before, choose_standing
+from .change import Standing, choose_standing
 from .grounding import Grounding
 from .relations import Place, Relation, angle_outside, relation_of, straight, walk
 from .scoring import CORROBORATING_MATCH, Scored, not_seen_text, score, support_terms, supported, tier
@@ -302,7 +302,7 @@ class RulePlanner(Grounding):
         if self.track_change:
             best, standing = choose_standing(
                 self.ctx, ranked, target, find=q.intent == "find" and not (q.nearest or located),
-                before=asks_before(q.text), trace=self.trace,
+                before=q.before, trace=self.trace,
             )
         relation = relation_of(q, origin, located)
         # the localiser weighs the things the runners-up saw: the next best, and those where the

@@ -49,6 +49,9 @@ from .target import (
     vague,
 )
 
+#: words asking where a thing used to be, in a memory of several visits
+_BEFORE = re.compile(r"\b(?:before|previously|used\s+to\s+be|originally|at\s+first|formerly)\b", re.IGNORECASE)
+
 
 class QuestionError(MetamemoryError):
     """The question cannot be parsed at all (it is empty or not text)."""
@@ -114,6 +117,8 @@ class Question:
     #: the things the question sentence names, by its structure (:func:`.target.structural_targets`):
     #: the candidates the memory grounds the target among (:meth:`RulePlanner.ground`)
     phrases: list[str] = field(default_factory=list)
+    #: the question asks where a thing used to be ("Where was the toolbox before?")
+    before: bool = False
     #: the question as the parser read it (quotes, contractions, spacing normalised)
     normalised: str = ""
     #: where each feature stands in :attr:`normalised` (features whose words are not there: absent)
@@ -270,6 +275,7 @@ def parse_question(text: str) -> Question:
             confidence=confidence,
             kind=asked,
             normalised=norm,
+            before=bool(_BEFORE.search(norm)),
             spans=_spans(norm, named, _number_span(norm, at)),
             **kw,
         )
