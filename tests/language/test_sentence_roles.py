@@ -93,3 +93,8 @@ def test_a_list_inside_a_reduced_relative_is_not_the_target() -> None:
 def test_asking_where_a_thing_used_to_be_is_a_feature_of_the_parse() -> None:
     assert parse_question("Where was the kettle before?").before
     assert not parse_question("Where is the kettle now?").before
+
+
+def test_the_thing_a_need_names_is_searched_first() -> None:
+    parsed = parse_question("where can I grab a snack from a kiosk")
+    assert parsed.target == "kiosk" and parsed.alternatives[0] == "kiosk"

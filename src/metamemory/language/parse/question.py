@@ -184,6 +184,16 @@ def _serving(text: str) -> list[str]:
     return [" ".join([*tint, t]) for t in served]
 
 
+def _needed(found: Target, need: str | None, context: list[str]) -> list[str]:
+    """The things that meet the question's need, the one it names first ("grab a snack from a
+    vending machine"); for a thing asked for by name, the things its head noun stands for."""
+    if not need:
+        return _serving(found.text)
+    served = things_for(need) or things_for(" ".join([need, *context]))
+    named = [] if found.text.endswith(f" to {need}") else [found.text]
+    return list(dict.fromkeys([*named, *served]))
+
+
 def _place_need(found: Target) -> str | None:
     """The need a bare place word's modifiers name ("charging spot" -> "charging", "a place for
     coffee"), when some known thing meets it; None otherwise."""
@@ -423,8 +433,7 @@ def parse_question(text: str) -> Question:
         nearest=bool(sp.nearest),
         need=need,
         # "I'm in the mood for a game of chess. Anywhere I could play?": the context says what for
-        alternatives=((things_for(need) or things_for(" ".join([need, *context]))) if need else _serving(found.text))
-        + others,
+        alternatives=_needed(found, need, context) + others,
         query=query,
         target_kind=TargetKind(found.kind),
         phrases=candidates,
