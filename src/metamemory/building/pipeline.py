@@ -245,11 +245,13 @@ def build_memory(
     segments = (s for s in recording.segments(seconds) if admissible(s))
     first = next(segments, None)
     if first is not None:  # before anything is stored or recorded
-        check_origin(plan, recording, memory, first.start_time)
+        check_origin(plan, recording, memory, first.start_time if recording.origin is None else recording.origin)
         segments = itertools.chain([first], segments)
     decisions = consolidation(segments, plan.consolidate)
     entry = memory.recordings().get(recording.id, {})
     previously = int(entry.get("segments_stored", 0))
+    if recording.appends:  # a pass that was killed recorded its progress only
+        previously = max(previously, int(entry.get(PROGRESS_KEY, 0)))
     merged_before = int(entry.get("consolidated", 0))
     bar = _progress_bar(recording, seconds, progress)
     in_a_row = 0
@@ -281,7 +283,8 @@ def build_memory(
             if ready and not _store_batch(ready, embedder, store, stats):
                 in_a_row += len(ready)
             elif ready:  # recorded as it happens: a store lost after a killed build is then noticed
-                memory.update_recording(recording.id, **{PROGRESS_KEY: stats.added + stats.already_stored})
+                seen = previously if recording.appends else stats.already_stored
+                memory.update_recording(recording.id, **{PROGRESS_KEY: stats.added + seen})
             if in_a_row >= MAX_FAILURES_IN_A_ROW:
                 stats.stopped_early = True
                 log.warning("%d model failures in a row; stopping the build: %s", in_a_row, stats.first_error)
@@ -305,7 +308,9 @@ def build_memory(
         if exhausted and keys is not None and not redo_failed:
             facts = {"segmented_items": len(keys), "last_index": last_index}
         merged_total = stats.consolidated
-        if not exhausted:  # the part not reached holds what earlier builds stored (or merged) of it
+        if recording.appends:  # this pass saw only what is new
+            total, merged_total = previously + stats.added, merged_before + stats.consolidated
+        elif not exhausted:  # the part not reached holds what earlier builds stored (or merged) of it
             total = max(total, previously)
             merged_total = max(merged_total, merged_before)
         if plan.consolidate or merged_total:

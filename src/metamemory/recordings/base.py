@@ -28,6 +28,12 @@ class Recording:
     """Base class of all readers. Subclasses implement :meth:`frames` (or :meth:`segments`)."""
 
     format: str = ""
+    #: where its time bins start, when the reader knows it before the first frame (a live stream
+    #: resuming after a restart continues the bins of its first run); None: the first frame's time
+    origin: float | None = None
+    #: a pass sees only what came since the last one (a live stream), not the whole recording: the
+    #: recording's stored count is then the earlier count plus what the pass added
+    appends: bool = False
 
     def __init__(self, path: Path, recording_id: str) -> None:
         self.path = Path(path)
