@@ -26,6 +26,7 @@ from .demo import add_demo, cmd_demo
 from .evaluate import add_eval, cmd_eval
 from .inspect import add_inspect, cmd_inspect
 from .mcp import add_mcp
+from .robot import add_ros1, add_ros2
 from .serve import add_serve, cmd_serve
 from .terminal import native_output_to_stderr, terminal_safe
 
@@ -59,7 +60,9 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
-COMMANDS = [add_build, add_inspect, add_ask, add_route, add_serve, add_sim, add_eval, add_demo, add_mcp]
+COMMANDS = [
+    add_build, add_inspect, add_ask, add_route, add_serve, add_sim, add_eval, add_demo, add_mcp, add_ros1, add_ros2,
+]  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -36,6 +36,8 @@ class Topics:
     path: str = "/metamemory/path"
     markers: str = "/metamemory/markers"
     answer: str = "/metamemory/answer"
+    #: the node's counts (frames, segments stored, latencies) as JSON, once a second
+    status: str = "/metamemory/status"
 
 
 @dataclass(frozen=True)

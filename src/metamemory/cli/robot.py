@@ -1,0 +1,93 @@
+"""``metamemory ros1`` / ``metamemory ros2``: the memory as a ROS node (:mod:`metamemory.robot`).
+
+The flags are the bridge's parameters (:class:`~metamemory.robot.settings.BridgeSettings`), each
+also readable as a ROS parameter of the node by the same name with underscores (``~frame_rate``
+in ROS 1; a declared parameter in ROS 2, e.g. from the package's ``params.yaml``); a flag given
+wins over the parameter. Only the standard library is imported until the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+from .common import add_backend_flags, backend_settings
+
+EXAMPLES = """\
+examples:
+  metamemory ros1 --memory mem --vlm openai:gpt-4o --image-topic /camera/rgb/image_raw --pose-topic /odom
+  metamemory ros1 --memory mem --vlm ollama:qwen2.5vl:7b --pose-source pose_with_covariance --pose-topic /amcl_pose
+  metamemory ros2 --memory mem --vlm openai:gpt-4o --pose-source tf      # map -> base_link from /tf
+  rostopic pub -1 /metamemory/question std_msgs/String "data: 'Where is the fire extinguisher?'"
+"""
+
+
+def _bridge_flags(p: argparse.ArgumentParser) -> None:
+    from ..robot.settings import GOAL_AT, POSE_SOURCES, BridgeSettings, Topics
+
+    g = p.add_argument_group("bridge (also ROS parameters of the node, by the same names)")
+    for f in dataclasses.fields(BridgeSettings):
+        if f.name == "topics":
+            continue
+        kind = type(f.default)
+        choices = POSE_SOURCES if f.name == "pose_source" else GOAL_AT if f.name == "goal_at" else None
+        g.add_argument(
+            f"--{f.name.replace('_', '-')}", dest=f.name, type=kind, choices=choices, default=None,
+            help=f"default {f.default!r}",
+        )  # fmt: skip
+    t = p.add_argument_group("topics")
+    for f in dataclasses.fields(Topics):
+        default = (
+            "/move_base_simple/goal (ROS 1), /goal_pose (ROS 2)" if f.name == "goal" else repr(f.default)
+        )
+        t.add_argument(f"--{f.name.replace('_', '-')}-topic", dest=f"{f.name}_topic", default=None,
+                       help=f"default {default}")  # fmt: skip
+
+
+def _add(sub: argparse._SubParsersAction, middleware: str) -> None:
+    version = {"ros1": "ROS 1 (rospy; tested against a real master)", "ros2": "ROS 2 (rclpy; not run here)"}
+    p = sub.add_parser(
+        middleware,
+        help=f"run the memory as a {version[middleware].split(' (')[0]} node: remember while driving, "
+        "answer questions with a navigation goal",
+        description=f"A {version[middleware]} node: stores camera frames and poses as they arrive "
+        "(the build's segments, ids and consolidation; a restart resumes) and answers questions from "
+        "a std_msgs/String topic with a geometry_msgs/PoseStamped goal, a nav_msgs/Path, markers "
+        "and the answer's JSON.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--memory", required=True, help="memory directory (created when new)")
+    p.add_argument("--vlm", help="VLM that captions the camera's segments, e.g. openai:gpt-4o (required)")
+    p.add_argument("--llm", help="agent LLM (default: none -> the offline rule planner)")
+    p.add_argument("--node-name", default="metamemory", help="the node's name (default metamemory)")
+    add_backend_flags(p)
+    _bridge_flags(p)
+    p.set_defaults(func=cmd_robot, middleware=middleware)
+
+
+def add_ros1(sub: argparse._SubParsersAction) -> None:
+    _add(sub, "ros1")
+
+
+def add_ros2(sub: argparse._SubParsersAction) -> None:
+    _add(sub, "ros2")
+
+
+def cmd_robot(args: argparse.Namespace) -> int:
+    from ..robot.node import merged_settings, open_bridge
+    from ..robot.settings import BridgeSettings
+
+    models = backend_settings(args, vlm=args.vlm, llm=args.llm)
+    names = list(BridgeSettings().names())
+    flags = {n: getattr(args, n) for n in names}
+
+    def factory(read_params):  # the node's parameters are known once it is up
+        settings = merged_settings(flags, read_params(names), args.middleware)
+        return open_bridge(args.memory, settings, models, embedder_named=args.embedder is not None)
+
+    if args.middleware == "ros1":
+        from ..robot.ros1 import run
+    else:
+        from ..robot.ros2 import run
+    return run(factory, args.node_name)
