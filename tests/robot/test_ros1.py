@@ -148,8 +148,10 @@ def test_the_node_remembers_a_drive_survives_kills_and_restarts_and_answers_with
     memory = tmp_path / "mem"
     node_argv = [
         sys.executable, str(HERE / "ros_node.py"), "ros1", "--memory", str(memory), "--vlm", "colour",
-        "--embedder", "fake:hash-64", "--recording", "corridor", "--quiet", "4",
+        "--embedder", "fake:hash-64", "--quiet", "4",
     ]  # fmt: skip
+    # a private parameter of the node, as `rosparam load ros1_params.yaml /metamemory` sets it
+    xmlrpc.client.ServerProxy(ros.uri).setParam("/test", "/metamemory/recording", "corridor")
 
     def start_node() -> subprocess.Popen:
         node = ros.spawn(node_argv, log="node")

@@ -61,6 +61,9 @@ def _add(sub: argparse._SubParsersAction, middleware: str) -> None:
     p.add_argument("--vlm", help="VLM that captions the camera's segments, e.g. openai:gpt-4o (required)")
     p.add_argument("--llm", help="agent LLM (default: none -> the offline rule planner)")
     p.add_argument("--node-name", default="metamemory", help="the node's name (default metamemory)")
+    if middleware == "ros2":
+        p.add_argument("--ros-args", nargs=argparse.REMAINDER, default=None, dest="ros_args",
+                       help="the rest goes to rclpy: -p name:=value, --params-file FILE, -r from:=to")  # fmt: skip
     add_backend_flags(p)
     _bridge_flags(p)
     p.set_defaults(func=cmd_robot, middleware=middleware)
@@ -88,6 +91,8 @@ def cmd_robot(args: argparse.Namespace) -> int:
 
     if args.middleware == "ros1":
         from ..robot.ros1 import run
-    else:
-        from ..robot.ros2 import run
-    return run(factory, args.node_name)
+
+        return run(factory, args.node_name)
+    from ..robot.ros2 import run as run2
+
+    return run2(factory, args.node_name, args.ros_args)

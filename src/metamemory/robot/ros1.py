@@ -18,7 +18,7 @@ import sys
 from typing import Any
 
 from ..errors import MetamemoryError
-from . import convert
+from . import wiring
 from .actions import Actions
 from .bridge import Bridge
 from .node import spin
@@ -56,81 +56,33 @@ def params(rospy: Any, names: list[str]) -> dict[str, Any]:
 class Ros1Node:
     """Publishers and subscribers of one bridge (after ``rospy.init_node``)."""
 
+    #: rospy queue sizes by subscription kind (:data:`.wiring.KINDS`); callbacks are quick
+    QUEUE = {"sensor": 100, "pose": 200, "tf": 200, "tf_static": 100, "question": 10}
+
     def __init__(self, rospy: Any, bridge: Bridge) -> None:
-        from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
-        from nav_msgs.msg import Odometry, Path
-        from sensor_msgs.msg import CameraInfo, CompressedImage, Image
-        from std_msgs.msg import String
-
         self.rospy, self.bridge = rospy, bridge
-        s, t = bridge.settings, bridge.settings.topics
-        self._classes = {"pose": PoseStamped, "path": Path}
-        self.goal = rospy.Publisher(t.goal, PoseStamped, queue_size=1)
-        self.path = rospy.Publisher(t.path, Path, queue_size=1, latch=True)
-        self.answer = rospy.Publisher(t.answer, String, queue_size=10, latch=True)
-        self.status = rospy.Publisher(t.status, String, queue_size=1, latch=True)
-        self.markers = None
-        try:
-            from geometry_msgs.msg import Point
-            from visualization_msgs.msg import Marker, MarkerArray
-
-            self._marker_classes = (MarkerArray, Marker, Point)
-            self.markers = rospy.Publisher(t.markers, MarkerArray, queue_size=1, latch=True)
-        except ImportError:
-            log.info(
-                "visualization_msgs is not installed: no markers (apt-get install python3-visualization-msgs)"
+        topics = bridge.settings.topics
+        self.msgs = m = wiring.message_classes(bridge.settings.pose_source == "tf")
+        self.pubs = {
+            name: rospy.Publisher(getattr(topics, name), getattr(m, cls), queue_size=10, latch=latched)
+            for name, cls, latched in wiring.PUBLICATIONS
+            if getattr(m, cls) is not None
+        }
+        for sub in wiring.subscriptions(bridge, m):  # rospy's buffer must hold a whole image message
+            rospy.Subscriber(
+                sub.topic, sub.cls, sub.callback, queue_size=self.QUEUE[sub.kind], buff_size=2**24
             )
-        big = 2**24  # rospy's receive buffer must hold a whole image message
-        sub = rospy.Subscriber
-        if t.image:
-            sub(t.image, Image, lambda m: bridge.on_image(convert.image(m)), queue_size=100, buff_size=big)
-        if t.compressed_image:
-            sub(t.compressed_image, CompressedImage, lambda m: bridge.on_image(convert.image(m, True)),
-                queue_size=100, buff_size=big)  # fmt: skip
-        if t.depth:
-            sub(t.depth, Image, lambda m: bridge.on_depth(convert.image(m)), queue_size=100, buff_size=big)
-        if t.camera_info:
-            sub(
-                t.camera_info,
-                CameraInfo,
-                lambda m: bridge.on_camera_info(convert.camera_info(m)),
-                queue_size=1,
-            )
-        if s.pose_source == "tf":
-            from tf2_msgs.msg import TFMessage
-
-            for topic in ("/tf", "/tf_static"):
-                sub(topic, TFMessage, self._on_tf, queue_size=200)
-        else:
-            kind = {
-                "odometry": Odometry,
-                "pose": PoseStamped,
-                "pose_with_covariance": PoseWithCovarianceStamped,
-            }
-            source = s.pose_source
-            sub(t.pose, kind[source], lambda m: bridge.on_pose(convert.pose(m, source)), queue_size=200)
-        sub(t.question, String, lambda m: bridge.ask(m.data), queue_size=10)
         bridge.publish = self.publish
         self.watch = MasterWatch(rospy)
 
-    def _on_tf(self, msg: Any) -> None:
-        for transform in convert.transforms(msg):
-            self.bridge.on_transform(transform)
-
     def publish(self, actions: Actions) -> None:
-        frame, now = self.bridge.settings.map_frame, self.rospy.Time.now()
-        pose_cls, path_cls = self._classes["pose"], self._classes["path"]
-        goal = convert.goal(actions, pose_cls, frame, now)
-        if self.markers is not None:
-            self.markers.publish(convert.markers(actions, *self._marker_classes, frame, now))
-        self.path.publish(convert.path(actions, path_cls, pose_cls, frame, now))
-        self.answer.publish(actions.answer_json)
-        if goal is not None:
-            self.goal.publish(goal)
+        stamp = self.rospy.Time.now()
+        for name, msg in wiring.outgoing(actions, self.msgs, self.bridge.settings.map_frame, stamp):
+            self.pubs[name].publish(msg)
 
     def publish_status(self, text: str) -> None:
         self.watch.check()
-        self.status.publish(text)
+        self.pubs["status"].publish(self.msgs.String(data=text))
 
 
 class MasterWatch:
