@@ -25,6 +25,7 @@ from .common import (
     positive_int,
     warn_unfinished,
 )
+from .inspect import add_rerun_flags, write_rerun
 from .terminal import terminal_safe
 
 #: model calls (agent LLM + the tools' VLM/LLM) one question may spend, unless --max-model-calls
@@ -125,6 +126,7 @@ def add_ask(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the answer, evidence, route and trace as JSON")
     p.add_argument("--map", metavar="PNG", help="write the last cognitive map MI drew")
+    add_rerun_flags(p)
     add_backend_flags(p)
     p.set_defaults(func=cmd_ask)
 
@@ -188,6 +190,8 @@ _LOCAL_ONLY = {
     "llm": "--llm",
     "vlm": "--vlm",
     "map": "--map",
+    "rerun": "--rerun",
+    "rerun_connect": "--rerun-connect",
     "embedder": "--embedder",
     "base_url": "--base-url",
     "api_key": "--api-key",
@@ -256,6 +260,7 @@ def _ask(args: argparse.Namespace) -> int:
             use_depth=not args.no_depth,
             now=args.now,
         )
+        write_rerun(args, memory, answer.to_json())
     if args.map and answer.cognitive_map is not None:
         answer.cognitive_map.save(args.map)
     if args.json:

@@ -18,7 +18,34 @@ def add_inspect(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--memory", required=True, help="memory directory")
     p.add_argument("--json", action="store_true", help="print a JSON object")
     p.add_argument("--map", metavar="PNG", help="write a PNG of the memory positions coloured by time")
+    add_rerun_flags(p)
     p.set_defaults(func=cmd_inspect)
+
+
+#: where ``--rerun-connect`` sends by default: a ``rerun`` viewer started on this machine
+DEFAULT_VIEWER = "rerun+http://127.0.0.1:9876/proxy"
+
+
+def add_rerun_flags(p: argparse.ArgumentParser) -> None:
+    """``--rerun FILE`` / ``--rerun-connect [URL]`` (inspect, ask): see :mod:`metamemory.robot.rerun_view`."""
+    p.add_argument(
+        "--rerun", metavar="RRD", help="write a Rerun recording of the memory (needs metamemory[rerun])"
+    )
+    p.add_argument(
+        "--rerun-connect", nargs="?", const=DEFAULT_VIEWER, metavar="URL",
+        help=f"send it to a running Rerun viewer (default {DEFAULT_VIEWER})",
+    )  # fmt: skip
+
+
+def write_rerun(
+    args: argparse.Namespace, memory: Any, answer: dict[str, Any] | None = None
+) -> dict[str, int] | None:
+    """Log the memory (and an answer) to ``--rerun`` / ``--rerun-connect`` when either is given."""
+    if not (args.rerun or args.rerun_connect):
+        return None
+    from ..robot.rerun_view import write_view
+
+    return write_view(memory, args.rerun, args.rerun_connect, answer=answer)
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
@@ -29,12 +56,16 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         summary = add_consolidation(summarize(memory))
         if args.map:
             summary["map"] = str(write_trajectory_map(memory, args.map))
+        if (logged := write_rerun(args, memory)) is not None:
+            summary["rerun"] = {"file": args.rerun, "viewer": args.rerun_connect, **logged}
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print("\n".join([format_summary(summary), *consolidation_lines(summary)]))
     if args.map and not args.json:
         print(f"map         {summary['map']}")
+    if "rerun" in summary and not args.json:
+        print(f"rerun       {args.rerun or args.rerun_connect} ({summary['rerun']['segments']} segments)")
     return 0
 
 
