@@ -61,6 +61,11 @@ def _add(sub: argparse._SubParsersAction, middleware: str) -> None:
     p.add_argument("--vlm", help="VLM that captions the camera's segments, e.g. openai:gpt-4o (required)")
     p.add_argument("--llm", help="agent LLM (default: none -> the offline rule planner)")
     p.add_argument("--node-name", default="metamemory", help="the node's name (default metamemory)")
+    p.add_argument(
+        "--sim-recording", metavar="DIR",
+        help="with --vlm sim: the simulated campus recording being played (its bag, see `metamemory bag`); "
+        "the simulated VLM reads what the camera saw from it",
+    )  # fmt: skip
     if middleware == "ros2":
         p.add_argument("--ros-args", nargs=argparse.REMAINDER, default=None, dest="ros_args",
                        help="the rest goes to rclpy: -p name:=value, --params-file FILE, -r from:=to")  # fmt: skip
@@ -71,10 +76,29 @@ def _add(sub: argparse._SubParsersAction, middleware: str) -> None:
 
 def add_ros1(sub: argparse._SubParsersAction) -> None:
     _add(sub, "ros1")
+    p = sub.add_parser(
+        "bag",
+        help="write a recording as a ROS 1 bag (compressed images + odometry), to try the node with no robot",
+        description="Write RECORDING (any format build reads: the simulated campus, a frame folder, a "
+        "video with poses) as a ROS 1 bag: each frame a sensor_msgs/CompressedImage on "
+        "/camera/image_raw/compressed, its pose a nav_msgs/Odometry on /odom, stamped with its time.",
+    )
+    p.add_argument("recording", help="the recording (as for build)")
+    p.add_argument("out", help="the .bag file to write")
+    p.set_defaults(func=cmd_bag)
 
 
 def add_ros2(sub: argparse._SubParsersAction) -> None:
     _add(sub, "ros2")
+
+
+def cmd_bag(args: argparse.Namespace) -> int:
+    from ..recordings import open_recording
+    from ..robot.bag import IMAGE_TOPIC, POSE_TOPIC, write_bag
+
+    n = write_bag(open_recording(args.recording), args.out)
+    print(f"{args.out}: {n} frames on {IMAGE_TOPIC}, poses on {POSE_TOPIC}")
+    return 0
 
 
 def cmd_robot(args: argparse.Namespace) -> int:
@@ -87,7 +111,13 @@ def cmd_robot(args: argparse.Namespace) -> int:
 
     def factory(read_params):  # the node's parameters are known once it is up
         settings = merged_settings(flags, read_params(names), args.middleware)
-        return open_bridge(args.memory, settings, models, embedder_named=args.embedder is not None)
+        return open_bridge(
+            args.memory,
+            settings,
+            models,
+            embedder_named=args.embedder is not None,
+            sim_recording=args.sim_recording,
+        )
 
     if args.middleware == "ros1":
         from ..robot.ros1 import run

@@ -29,9 +29,16 @@ log = logging.getLogger("metamemory.robot")
 STATUS_SECONDS = 1.0
 
 
-def open_bridge(memory_dir: str, settings: BridgeSettings, models: Settings, embedder_named: bool) -> Bridge:
+def open_bridge(
+    memory_dir: str,
+    settings: BridgeSettings,
+    models: Settings,
+    embedder_named: bool,
+    sim_recording: str | None = None,
+) -> Bridge:
     """The bridge over the memory at ``memory_dir`` (created when new) with the models ``models``
-    names; an existing memory keeps its own embedder unless one was named (``embedder_named``)."""
+    names; an existing memory keeps its own embedder unless one was named (``embedder_named``).
+    ``sim_recording``: the simulated campus recording being played, for ``--vlm sim``."""
     from pathlib import Path
 
     from ..backends.registry import resolve
@@ -48,6 +55,8 @@ def open_bridge(memory_dir: str, settings: BridgeSettings, models: Settings, emb
         with _stop_signals_ignored():
             memory.store  # noqa: B018 - opened now, so a Lite store's server process inherits the mask
         vlm, llm = open_models(memory, models)
+        if sim_recording is not None:  # the live recording's frames are the played campus tour's
+            vlm = resolve("vlm", models.vlm or "sim", recordings=[sim_recording], **models.backend_options())
         bridge = Bridge(memory, vlm, llm=llm, settings=settings)  # type: ignore[arg-type]
         bridge.service.warm_up()
     except BaseException:

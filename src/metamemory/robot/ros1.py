@@ -144,8 +144,16 @@ def run(bridge_factory: Any, name: str = "metamemory") -> int:
     _log_to_stderr()  # rospy sent the root logger to its log file only
     bridge = bridge_factory(lambda names: params(rospy, names))
     node = Ros1Node(rospy, bridge)
-    log.info("%s: listening on %s (poses: %s), questions on %s", name, bridge.settings.topics.image,
-             bridge.settings.pose_source, bridge.settings.topics.question)  # fmt: skip
+    t = bridge.settings.topics
+    cameras = ", ".join(x for x in (t.image, t.compressed_image) if x) or "no camera topic"
+    log.info(
+        "%s: camera %s, poses %s (%s), questions on %s",
+        name,
+        cameras,
+        t.pose,
+        bridge.settings.pose_source,
+        t.question,
+    )
     try:
         return spin(bridge, lambda: not rospy.is_shutdown(), node.publish_status)
     finally:
