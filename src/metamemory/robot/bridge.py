@@ -203,6 +203,7 @@ class Bridge:
             "segments_stored": self.segments_stored,
             "poor_poses": self.poor_poses,
             "store_latency_s": mean(self.store_latency),
+            "store_latency_max_s": round(max(self.store_latency), 4) if self.store_latency else None,
             "answer_latency_s": mean(self.answer_latency),
             "error": None if self.error is None else str(self.error),
         }
