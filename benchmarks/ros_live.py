@@ -154,10 +154,15 @@ def asking(rospy, uri: str, env: dict, work: Path, args) -> dict:
     rospy.Subscriber(
         "/move_base_simple/goal", PoseStamped, lambda m: got.setdefault("goal", time.monotonic())
     )
-    rospy.Subscriber("/metamemory/answer", String, lambda m: got.setdefault("answer", time.monotonic()))
+
+    def on_answer(m: String) -> None:
+        got.setdefault("answer", time.monotonic())
+        got["planner"] = (json.loads(m.data).get("trace") or {}).get("seconds")
+
+    rospy.Subscriber("/metamemory/answer", String, on_answer)
     ask = rospy.Publisher("/metamemory/question", String, queue_size=1)
     node = Node(node_argv(memory, args.embedder), env, work / "node-ask.log")
-    times, goals = [], 0
+    times, planner, goals = [], [], 0
     try:
         wait(lambda: subscribed(uri, "/metamemory/question"), 300, "the node on the 10k memory")
         wait(lambda: ask.get_num_connections(), 30, "the question connection")
@@ -172,6 +177,7 @@ def asking(rospy, uri: str, env: dict, work: Path, args) -> dict:
                 continue  # the first question warms up what the node's start did not
             goals += "goal" in got
             times.append(got.get("goal", got["answer"]) - sent)
+            planner.append(got.get("planner") or 0.0)
     finally:
         node.stop()
     times.sort()
@@ -182,6 +188,7 @@ def asking(rospy, uri: str, env: dict, work: Path, args) -> dict:
         "median": statistics.median(times),
         "p90": times[int(0.9 * (len(times) - 1))],
         "max": times[-1],
+        "planner_median": statistics.median(planner),
     }
 
 
@@ -228,6 +235,7 @@ def main() -> int:
         ("store latency mean / max (s)", f"{live['latency_mean']} / {live['latency_max']}", "mean <= 1"),
         (f"question -> goal, {q['memories']} memories: median (s)", f"{q['median']:.3f}", "<= 1"),
         ("question -> goal p90 / max (s)", f"{q['p90']:.3f} / {q['max']:.3f}", ""),
+        ("  of which the planner (answer trace), median (s)", f"{q['planner_median']:.3f}", ""),
         ("questions with a goal", f"{q['goals']} of {q['questions']}", ""),
     ]
     print(f"\nmetamemory ros1 over roscore (loopback), embedder {args.embedder}, fake VLM, offline planner\n")

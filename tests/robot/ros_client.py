@@ -15,9 +15,10 @@ sys.path.append("/usr/lib/python3/dist-packages")  # Debian's rospy, after the v
 import rospy  # noqa: E402
 from drive import drive  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
+from nav_msgs.msg import Odometry, Path  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 CONNECT_TIMEOUT = 15.0
 
@@ -55,7 +56,7 @@ def publish_drive(first: int, last: int, rate: float) -> None:
 
 
 def ask(question: str, timeout: float) -> None:
-    got: dict = {"goal": None, "answer": None}
+    got: dict = {"goal": None, "answer": None, "path": None, "markers": None}
     rospy.Subscriber(
         "/move_base_simple/goal",
         PoseStamped,
@@ -64,10 +65,14 @@ def ask(question: str, timeout: float) -> None:
         ),
     )
     rospy.Subscriber("/metamemory/answer", String, lambda m: got.update(answer=json.loads(m.data)))
+    rospy.Subscriber("/metamemory/path", Path, lambda m: got.update(path=[[p.pose.position.x, p.pose.position.y]
+                                                                          for p in m.poses]))  # fmt: skip
+    rospy.Subscriber("/metamemory/markers", MarkerArray, lambda m: got.update(markers=[
+        [k.ns, k.type, k.action, k.text] for k in m.markers]))  # fmt: skip
     questions = rospy.Publisher("/metamemory/question", String, queue_size=1)
     _connected(questions)
     time.sleep(0.5)  # the goal and answer subscriptions connect too
-    got["answer"] = None  # a latched answer of an earlier question
+    got.update(answer=None, path=None, markers=None)  # latched ones of an earlier question
     sent = time.monotonic()
     questions.publish(String(question))
     deadline = sent + timeout

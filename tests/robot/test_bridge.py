@@ -3,6 +3,7 @@ build's ids, resumed without duplicates, poor localisation dropped, answers as g
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -115,3 +116,59 @@ def test_settings_refuse_unknown_names_and_take_ros2_defaults():
         BridgeSettings.from_mapping({"fram_rate": 2.0})
     with pytest.raises(MetamemoryError, match="pose_source"):
         BridgeSettings(pose_source="gps")
+
+
+def test_a_parked_robot_is_consolidated_as_build_does(tmp_path):
+    """24 s driving, then 15 s parked: the parked bins between the stretch's first and last are
+    merged, never captioned, and counted as consolidated, as a build of the same frames does."""
+    memory = _memory(tmp_path / "mem")
+    vlm = colour_vlm()
+    with Bridge(memory, vlm, settings=BridgeSettings(recording="corridor")) as bridge:
+        ticks = list(drive(seconds=24.0))
+        _feed(bridge, ticks)
+        parked_at = ticks[-1][1].x
+        for k in range(150):  # 15 s standing still at the end of the corridor
+            image, pose = ticks[-1]
+            t = image.stamp + (k + 1) / 10
+            bridge.on_pose(dataclasses.replace(pose, stamp=t, x=parked_at))
+            bridge.on_image(dataclasses.replace(image, stamp=t))
+    entry = memory.recordings()["corridor"]
+    assert entry["consolidated"] == 3  # bins 9-11; 8 (arriving) and 12 (the last) are kept
+    assert entry["segments_stored"] == memory.store.count() == 10
+    assert len([c for c in vlm.calls if c[0] == "caption"]) == entry["segments_stored"]
+    memory.close()
+
+
+def test_compressed_images_depth_and_camera_info_and_tf_poses(tmp_path):
+    import io
+
+    import numpy as np
+
+    from metamemory.robot import CameraInfoMsg, ImageMsg, TransformMsg
+
+    memory = _memory(tmp_path / "mem")
+    settings = BridgeSettings(recording="corridor", pose_source="tf")
+    with Bridge(memory, colour_vlm(), settings=settings) as bridge:
+        bridge.on_camera_info(CameraInfoMsg(32, 24, (20.0, 0, 16, 0, 20.0, 12, 0, 0, 1)))
+        odom = (0.0, 0.0, 0.0, 1.0)
+        bridge.on_transform(TransformMsg(START, "map", "odom", (100.0, 0.0, 0.0), odom))
+        for image, pose in drive(seconds=7.0):
+            bridge.on_transform(TransformMsg(pose.stamp, "odom", "base_link", (pose.x, 0.0, 0.0), odom))
+            out = io.BytesIO()
+            image.decode().save(out, format="JPEG")
+            bridge.on_depth(
+                ImageMsg(image.stamp, np.full((24, 32), 2000, "<u2").tobytes(), "16UC1", 32, 24, 64)
+            )
+            bridge.on_image(ImageMsg(image.stamp, out.getvalue(), "jpeg", compressed=True))
+    stats = bridge.build_stats
+    assert stats.added == 3 and stats.depth_segments == 3
+    xs = sorted(r.x for r in memory.store.get([f"corridor-{i:06d}" for i in range(3)]))
+    assert 100.0 < xs[0] < 102.0 and 106.0 < xs[2] < 108.0  # the map -> odom -> base_link chain
+    memory.close()
+
+
+def test_recording_names_expand_the_date():
+    from metamemory.robot import recording_name
+
+    assert recording_name("Robot {date}", now=1_766_400_000.0) == "robot-2025-12-22"
+    assert recording_name("corridor") == "corridor"

@@ -178,6 +178,10 @@ def test_the_node_remembers_a_drive_survives_kills_and_restarts_and_answers_with
     frame, x, y, seconds = got["goal"]
     assert frame == "map" and RED_SPAN[0] - 2 <= x <= RED_SPAN[1] + 2 and abs(y) < 1, got
     assert seconds < 5 and got["answer"]["kind"] == "position"
+    assert got["path"][-1] == [x, y]  # the route ends at the goal
+    kinds = {(ns, kind) for ns, kind, _, _ in got["markers"]}
+    assert {("metamemory/answer", 2), ("metamemory/evidence", 9)} <= kinds  # a sphere, a caption
+    assert got["markers"][0][2] == 3 and any("fire extinguisher" in m[3] for m in got["markers"])
     unseen = json.loads(ros.client("ask", "Where is the grand piano?", "20"))
     assert unseen["goal"] is None and unseen["answer"]["not_seen"] is True
 

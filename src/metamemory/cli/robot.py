@@ -85,6 +85,9 @@ def add_ros1(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("recording", help="the recording (as for build)")
     p.add_argument("out", help="the .bag file to write")
+    p.add_argument(
+        "--no-depth", action="store_true", help="leave the recording's depth maps and intrinsics out"
+    )
     p.set_defaults(func=cmd_bag)
 
 
@@ -94,10 +97,12 @@ def add_ros2(sub: argparse._SubParsersAction) -> None:
 
 def cmd_bag(args: argparse.Namespace) -> int:
     from ..recordings import open_recording
-    from ..robot.bag import IMAGE_TOPIC, POSE_TOPIC, write_bag
+    from ..robot.bag import CAMERA_INFO_TOPIC, DEPTH_TOPIC, IMAGE_TOPIC, POSE_TOPIC, write_bag
 
-    n = write_bag(open_recording(args.recording), args.out)
+    n, with_depth = write_bag(open_recording(args.recording), args.out, depth=not args.no_depth)
     print(f"{args.out}: {n} frames on {IMAGE_TOPIC}, poses on {POSE_TOPIC}")
+    if with_depth:
+        print(f"{with_depth} depth maps on {DEPTH_TOPIC}, intrinsics on {CAMERA_INFO_TOPIC}")
     return 0
 
 

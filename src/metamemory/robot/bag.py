@@ -4,8 +4,10 @@ Any recording metamemory reads (the simulated campus' tour, a SpaceLocQA folder,
 poses) becomes a ``.bag`` that ``rosbag play`` publishes as a robot would: each frame as a
 ``sensor_msgs/CompressedImage`` (the frame's PNG or JPEG file as it is, else the decoded frame as
 JPEG) on ``/camera/image_raw/compressed`` and its pose as ``nav_msgs/Odometry`` on ``/odom`` in
-the map frame, both stamped with the frame's time. Written with ``rosbags`` (the rosbag extra), no
-ROS install needed.
+the map frame, both stamped with the frame's time; a recording with depth (the simulated campus
+has it) also gets each frame's depth map as a 16UC1 ``sensor_msgs/Image`` (millimetres) on
+``/camera/depth/image_raw`` and its intrinsics as ``sensor_msgs/CameraInfo`` on
+``/camera/camera_info``. Written with ``rosbags`` (the rosbag extra), no ROS install needed.
 """
 
 from __future__ import annotations
@@ -25,7 +27,10 @@ if TYPE_CHECKING:
 
 IMAGE_TOPIC = "/camera/image_raw/compressed"
 POSE_TOPIC = "/odom"
+DEPTH_TOPIC = "/camera/depth/image_raw"
+CAMERA_INFO_TOPIC = "/camera/camera_info"
 COMPRESSED, ODOMETRY = "sensor_msgs/msg/CompressedImage", "nav_msgs/msg/Odometry"
+RAW, CAMERA_INFO = "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
 #: the position standard deviation the odometry claims (metres): well inside the node's default bound
 POSITION_STD = 0.05
 
@@ -40,9 +45,14 @@ def _image_bytes(frame: Frame) -> tuple[str, bytes]:
 
 
 def write_bag(
-    recording: Recording, out: str | Path, map_frame: str = "map", base_frame: str = "base_link"
-) -> int:
-    """Write ``recording``'s frames and poses to the ROS 1 bag ``out``; returns the frames written."""
+    recording: Recording,
+    out: str | Path,
+    map_frame: str = "map",
+    base_frame: str = "base_link",
+    depth: bool = True,
+) -> tuple[int, int]:
+    """Write ``recording``'s frames and poses (and depth, unless ``depth`` is False) to the ROS 1
+    bag ``out``; returns how many frames were written, and how many of them with depth."""
     try:
         from rosbags.rosbag1 import Writer
         from rosbags.typesys import Stores, get_typestore
@@ -57,7 +67,8 @@ def write_bag(
     cov[0] = cov[7] = POSITION_STD**2
     cov[35] = math.radians(2.0) ** 2
     zero = t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
-    n = 0
+    n = with_depth = 0
+    depth_conn = info_conn = None
     with Writer(out) as writer:
         images = writer.add_connection(IMAGE_TOPIC, COMPRESSED, typestore=ts)
         poses = writer.add_connection(POSE_TOPIC, ODOMETRY, typestore=ts)
@@ -91,8 +102,34 @@ def write_bag(
             )
             writer.write(poses, ns, ts.serialize_ros1(odom, ODOMETRY))
             writer.write(images, ns, ts.serialize_ros1(image, COMPRESSED))
+            if depth and frame.depth is not None and frame.camera is not None:
+                if depth_conn is None:
+                    depth_conn = writer.add_connection(DEPTH_TOPIC, RAW, typestore=ts)
+                    info_conn = writer.add_connection(CAMERA_INFO_TOPIC, CAMERA_INFO, typestore=ts)
+                info = _camera_info(t, header("camera"), frame.camera)
+                writer.write(info_conn, ns, ts.serialize_ros1(info, CAMERA_INFO))
+                writer.write(depth_conn, ns, ts.serialize_ros1(_depth_image(t, header("camera"), frame), RAW))
+                with_depth += 1
             n += 1
-    return n
+    return n, with_depth
 
 
-__all__ = ["IMAGE_TOPIC", "POSE_TOPIC", "write_bag"]
+def _camera_info(t: Any, header: Any, c: Any) -> Any:
+    k = np.array([c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0])
+    p = np.array([c.fx, 0.0, c.cx, 0.0, 0.0, c.fy, c.cy, 0.0, 0.0, 0.0, 1.0, 0.0])
+    roi = t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+    return t[CAMERA_INFO](
+        header=header, height=int(c.height), width=int(c.width), distortion_model="plumb_bob",
+        D=np.zeros(5), K=k, R=np.eye(3).reshape(-1), P=p, binning_x=0, binning_y=0, roi=roi,
+    )  # fmt: skip
+
+
+def _depth_image(t: Any, header: Any, frame: Frame) -> Any:
+    metres = np.nan_to_num(np.asarray(frame.depth(), dtype=np.float64), nan=0.0)  # type: ignore[misc]
+    mm = np.clip(np.round(metres * 1000.0), 0, 65535).astype("<u2")
+    h, w = mm.shape
+    data = np.frombuffer(mm.tobytes(), dtype=np.uint8)
+    return t[RAW](header=header, height=h, width=w, encoding="16UC1", is_bigendian=0, step=2 * w, data=data)
+
+
+__all__ = ["CAMERA_INFO_TOPIC", "DEPTH_TOPIC", "IMAGE_TOPIC", "POSE_TOPIC", "write_bag"]

@@ -1,7 +1,8 @@
 """The ROS 1 node (rospy): subscribe, convert, hand to the bridge; publish what it answers.
 
-Thin on purpose: every decision is the bridge's (:mod:`.bridge`), every message conversion is
-shared with ROS 2 (:mod:`.convert`). rospy is imported here only, when the node starts.
+Thin on purpose: every decision is the bridge's (:mod:`.bridge`), every message conversion and the
+topic table are shared with ROS 2 (:mod:`.convert`, :mod:`.wiring`). rospy is imported here only, when
+the node starts.
 
 Debian's ROS packages (``apt-get install python3-rospy ...``) install into the system Python's
 ``/usr/lib/python3/dist-packages``, which a virtual environment does not see; when rospy cannot
