@@ -172,3 +172,18 @@ def test_recording_names_expand_the_date():
 
     assert recording_name("Robot {date}", now=1_766_400_000.0) == "robot-2025-12-22"
     assert recording_name("corridor") == "corridor"
+
+
+def test_a_vlm_that_keeps_failing_stops_the_node_with_the_reason(tmp_path):
+    from metamemory.backends.fake import ScriptedVLM
+
+    memory = _memory(tmp_path / "mem")
+    bridge = Bridge(
+        memory, ScriptedVLM(fail_times=10_000), settings=BridgeSettings(recording="corridor")
+    ).start()
+    _feed(bridge, drive(seconds=105.0, fps=2.0))  # 35 segments: the pipeline stops after 32 failures
+    assert wait_until(lambda: bridge.error is not None, 30)
+    assert "32 failures in a row" in str(bridge.error) and "scripted failure" in str(bridge.error)
+    bridge.close(timeout=10)
+    assert memory.store.count() == 0
+    memory.close()

@@ -61,3 +61,18 @@ def test_not_seen_and_other_kinds_give_no_goal():
     assert seen_none.goal is None and seen_none.no_goal.startswith("not seen") and not seen_none.path
     when = actions_of(_answer(kind="time", answer={"time": "2026-12-22T08:00:00+00:00"}))
     assert when.goal is None and "time answer" in when.no_goal
+
+
+def test_the_backlog_is_bounded_and_closing_never_blocks(monkeypatch):
+    from drive import drive
+
+    from metamemory.robot import live
+
+    monkeypatch.setattr(live, "MAX_BACKLOG", 5)
+    rec = live.LiveRecording("corridor", PoseBuffer(), frame_rate=100.0)
+    for image, pose in drive(seconds=2.0):  # 20 frames and nobody taking them
+        rec.poses.add(pose)
+        rec.add_image(image)
+    assert rec.counts["kept"] == 5 and rec.counts["backlog"] == 15
+    rec.close()
+    assert [len(s.frames) for s in rec.segments(3.0)] == [4]  # one old frame made room for the end

@@ -108,13 +108,15 @@ class Bridge:
         from ..building.pipeline import build_memory
 
         try:
-            self.build_stats = build_memory(
+            self.build_stats = stats = build_memory(
                 self.live, self.memory, self.vlm, self.memory.embedder,
                 concurrency=1, batch_size=1, progress=self._stored,
             )  # fmt: skip
-        except BaseException as exc:  # the node reports it and stops: nothing more can be stored
+            if not self.live.closed:  # it stopped early: the VLM failed segment after segment
+                raise MetamemoryError(stats.failure_message(self.live.id) or "the build stopped")
+        except BaseException as exc:  # the node reports it and stops (a respawn resumes the recording)
             self.error = exc
-            log.error("storing the drive failed: %s", exc)
+            log.error("storing the drive failed, the node stops: %s", exc)
 
     def _stored(self, n: int | None) -> None:
         seen = self.live.last_segment

@@ -29,6 +29,7 @@ import threading
 import time
 from collections import Counter, deque
 from collections.abc import Iterator
+from contextlib import suppress
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -47,6 +48,9 @@ log = logging.getLogger("metamemory.robot")
 DEPTH_MATCH_S = 0.02
 #: how long (in stamps) a frame waits for the poses around it before it is dropped ("no pose")
 MAX_POSE_WAIT = 5.0
+#: frames kept but not yet segmented and stored (150 s at 4 frames/s) before new ones are dropped
+#: ("backlog"): a VLM slower than one caption per segment falls behind, and memory stays bounded
+MAX_BACKLOG = 600
 _END = object()
 
 
@@ -74,13 +78,14 @@ class LiveRecording(Recording):
         self._depth_encoding: str | None = None
         self._depth: deque[ImageMsg] = deque(maxlen=64)
         self._waiting: deque[ImageMsg] = deque()
-        self._frames: queue.Queue[Any] = queue.Queue()
+        self._frames: queue.Queue[Any] = queue.Queue(maxsize=MAX_BACKLOG)
         self._lock = threading.Lock()
         self._last_kept = -math.inf
         self._last_stamp = -math.inf
         #: frames received, kept (passed on to the segmenter) and dropped, by reason
         self.counts: Counter[str] = Counter()
         self._poor = ""
+        self.closed = False
         #: the latest segment completed: its index and when its last frame arrived (monotonic)
         self.last_segment: tuple[int, float] | None = None
 
@@ -124,8 +129,15 @@ class LiveRecording(Recording):
                 if status != "ok" or pose is None:
                     self.counts[status.split(":")[0]] += 1
                     continue
+                try:
+                    self._frames.put_nowait((self._frame(msg, pose), time.monotonic()))
+                except queue.Full:  # captioning fell behind: bounded memory beats an unbounded backlog
+                    self.counts["backlog"] += 1
+                    if self.counts["backlog"] == 1 or self.counts["backlog"] % 100 == 0:
+                        log.warning("captioning is behind by %d frames: %d frame(s) dropped so far",
+                                    self._frames.qsize(), self.counts["backlog"])  # fmt: skip
+                    continue
                 self.counts["kept"] += 1
-                self._frames.put((self._frame(msg, pose), time.monotonic()))
 
     def _note_pose(self, status: str) -> None:
         poor = status.split(": ", 1)[1] if status.startswith("poor localisation") else ""
@@ -148,7 +160,15 @@ class LiveRecording(Recording):
 
     def close(self) -> None:
         """No more frames: the segment in progress is completed and :meth:`segments` ends."""
-        self._frames.put(_END)
+        self.closed = True
+        while True:
+            try:
+                self._frames.put(_END, timeout=1.0)
+                return
+            except queue.Full:  # the writer is gone (or far behind): an old frame makes room
+                with suppress(queue.Empty):
+                    self._frames.get_nowait()
+                    self.counts["backlog"] += 1
 
     # ---- output (the build's thread) --------------------------------------------------------------
 
