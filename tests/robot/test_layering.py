@@ -1,0 +1,38 @@
+"""The robot package sits above the Memory façade: the core never imports it, it imports no ROS
+package until a node starts, and ``metamemory ros1 --help`` stays light."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+PROBE = """
+import json, sys
+{code}
+print(json.dumps(sorted(m for m in sys.modules if m.split(".")[0] in {{"rospy", "rclpy", "rerun", "numpy"}}
+                        or m.startswith("metamemory.robot"))))
+"""
+
+
+def _loaded(code: str) -> list[str]:
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE.format(code=code)], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_the_core_never_imports_the_robot_package():
+    core = "import metamemory.agent.ask, metamemory.building.pipeline, metamemory.serve.service, metamemory.memory"
+    assert not [m for m in _loaded(core) if m.startswith("metamemory.robot")]
+
+
+def test_the_adapters_import_no_ros_package_until_a_node_starts():
+    loaded = _loaded("import metamemory.robot.ros1, metamemory.robot.ros2, metamemory.robot.rerun_view")
+    assert not {"rospy", "rclpy", "rerun"} & {m.split(".")[0] for m in loaded}
+
+
+def test_ros1_help_stays_light():
+    code = "from metamemory.cli import main\ntry:\n    main(['ros1', '--help'])\nexcept SystemExit:\n    pass"
+    assert "numpy" not in _loaded(code)
