@@ -36,3 +36,18 @@ def test_the_adapters_import_no_ros_package_until_a_node_starts():
 def test_ros1_help_stays_light():
     code = "from metamemory.cli import main\ntry:\n    main(['ros1', '--help'])\nexcept SystemExit:\n    pass"
     assert "numpy" not in _loaded(code)
+
+
+def test_without_rospy_the_node_says_how_to_get_it(tmp_path):
+    import importlib.util
+    import os
+
+    import pytest
+
+    if importlib.util.find_spec("rospy") is not None:
+        pytest.skip("rospy is importable here without the Debian path")
+    env = {**os.environ, "METAMEMORY_ROS_PYTHONPATH": str(tmp_path / "nothing")}
+    argv = [sys.executable, "-m", "metamemory", "ros1", "--memory", str(tmp_path / "m"), "--vlm", "fake"]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 2 and "needs rospy: apt-get install python3-rospy" in done.stderr
+    assert not (tmp_path / "m").exists()  # nothing was created
