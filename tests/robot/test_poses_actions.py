@@ -76,3 +76,14 @@ def test_the_backlog_is_bounded_and_closing_never_blocks(monkeypatch):
     assert rec.counts["kept"] == 5 and rec.counts["backlog"] == 15
     rec.close()
     assert [len(s.frames) for s in rec.segments(3.0)] == [4]  # one old frame made room for the end
+
+
+def test_message_stamps_of_both_ros_versions_and_a_missing_one():
+    import time
+    from types import SimpleNamespace
+
+    from metamemory.robot.convert import seconds
+
+    assert seconds(SimpleNamespace(secs=3, nsecs=500_000_000)) == 3.5  # ROS 1
+    assert seconds(SimpleNamespace(sec=3, nanosec=250_000_000)) == 3.25  # ROS 2
+    assert abs(seconds(SimpleNamespace(sec=0, nanosec=0)) - time.time()) < 5  # none: when received

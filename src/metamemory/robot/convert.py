@@ -9,6 +9,7 @@ own classes) and the stamp (its own clock).
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from .actions import Actions, Marker
@@ -20,10 +21,13 @@ ADD, DELETEALL = 0, 3
 
 
 def seconds(stamp: Any) -> float:
-    """A ROS 1 or ROS 2 time as float seconds."""
+    """A ROS 1 or ROS 2 time as float seconds; a zero stamp (a driver that sets none) is the time
+    it was received, as the bag reader takes a bag's receive time for it."""
     if hasattr(stamp, "nanosec"):
-        return int(stamp.sec) + int(stamp.nanosec) * 1e-9
-    return int(stamp.secs) + int(stamp.nsecs) * 1e-9
+        t = int(stamp.sec) + int(stamp.nanosec) * 1e-9
+    else:
+        t = int(stamp.secs) + int(stamp.nsecs) * 1e-9
+    return t if t > 0 else time.time()
 
 
 def image(msg: Any, compressed: bool = False) -> ImageMsg:
