@@ -119,6 +119,8 @@ class Bridge:
             log.error("storing the drive failed, the node stops: %s", exc)
 
     def _stored(self, n: int | None) -> None:
+        # the pipeline's progress callback, after each batch of one segment: the segment just stored
+        # is the latest completed one, but for an idle run's last, decided one segment later
         seen = self.live.last_segment
         if n is None or seen is None:
             return
