@@ -193,3 +193,9 @@ def test_the_node_remembers_a_drive_survives_kills_and_restarts_and_answers_with
         ids = [f"corridor-{i:06d}" for i in range(8)]
         assert mem.store.count() == 8 and mem.store.has(ids) == set(ids)
         assert mem.recordings()["corridor"]["segments_stored"] == 8
+        records = sorted(mem.store.get(ids), key=lambda r: r.segment_index)
+        assert [round(r.x) for r in records] == [1, 4, 7, 10, 13, 16, 19, 22]  # 1 m/s, 3 s bins
+        red = [r.id for r in records if r.caption.startswith("a red fire extinguisher")]
+        assert red == ["corridor-000003", "corridor-000004"] and all(
+            (memory / r.image_path).is_file() for r in records
+        )
