@@ -170,6 +170,11 @@ class RulePlanner(Grounding):
         ranked = [s.candidate for s in score(hits, self.relevance(hits, [name]))]
         ranked = [c for c in ranked if names_unquoted(c.caption, name)] or ranked  # there, not its sign
         best = ranked[0]
+        if best.verified and not names_unquoted(best.caption, name):
+            # only its sign names it (a numbered room's captions say "a lab"): the views around the
+            # sign that the VLM places in it say where the room is
+            seen = {c.id for c in ranked}
+            ranked += [c for c in self.srr(best.x, best.y, PLACE_SPREAD / 2, name) if c.id not in seen]
         group = [c for c in ranked if c.verified and math.dist(c.position, best.position) <= PLACE_SPREAD]
         group = group if best.verified and group else [best]
         x = sum(c.x for c in group) / len(group)
