@@ -20,7 +20,7 @@ from ..language.spelling import correct
 from ..language.words import colour, readings
 from ..tools.caption_match import near_words, nearest_name, similarities
 from ..tools.context import caption_stats
-from .scoring import supported
+from .scoring import SUPPORT_MATCH, supported
 
 if TYPE_CHECKING:
     from ..tools.context import ToolContext
@@ -163,12 +163,15 @@ class Grounding:
         return None
 
     @staticmethod
-    def _judged(q: ParsedQuestion) -> bool:
+    def _judged(q: ParsedQuestion, stored: list[float]) -> bool:
         """Can support decide this question: a thing asked for by name, or a need some known things
-        meet (supported when one of them is seen: "somewhere to print" and no printer anywhere is
-        not seen)? An event is no thing to see; a need no known thing meets is answered with the
-        best the captions say."""
-        return q.target_kind == TargetKind.FIND or (q.target_kind == TargetKind.NEED and bool(q.alternatives))
+        meet when no stored caption names one of them ("somewhere to print" and no printer
+        anywhere is not seen; a restroom the captions name is no thing an image check finds)? An
+        event is no thing to see; a need no known thing meets is answered with the best the
+        captions say."""
+        if q.target_kind == TargetKind.NEED:
+            return bool(q.alternatives) and max(stored, default=0.0) < SUPPORT_MATCH
+        return q.target_kind == TargetKind.FIND
 
 
 def _grounded(text: str, vocabulary: Any) -> bool:

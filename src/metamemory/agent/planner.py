@@ -292,7 +292,7 @@ class RulePlanner(Grounding):
         # by captions of the Gym
         wanted = [target], q.alternatives[:MAX_ALTERNATIVES]
         stored, refined = self.fit(pool, *wanted, stored=True)[0], self.fit(pool, *wanted)[0]
-        judged = self._judged(q)
+        judged = self._judged(q, stored)
         self.trace.note("note", "support: " + _dumps({**support_terms(pool, stored, refined), "judged": judged}))
         if self.refuse and judged and not supported(pool, stored, refined):
             other = self._supported_phrase(q)
