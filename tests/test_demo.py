@@ -11,7 +11,13 @@ import json
 
 import pytest
 
+from metamemory.config import Settings
 from metamemory.demo import format_table, run_demo
+from metamemory.eval.datasets import load_dataset
+from metamemory.eval.metrics import summarize
+from metamemory.eval.report import methods_table
+from metamemory.eval.runner import Suite, run_eval
+from metamemory.models import open_models
 
 
 @pytest.mark.slow
@@ -33,6 +39,25 @@ def test_demo_runs_end_to_end_and_writes_a_report(tmp_path):
     assert all((tmp_path / m).exists() for m in maps)
     lines = (tmp_path / "results.jsonl").read_text().splitlines()
     assert len(lines) == 15 and json.loads(lines[0])["question"]
+    # the demo scores as `metamemory eval` does on the same memory and questions: the thing's own
+    # position is the truth, and the table is the eval rows' table
+    assert all(r["truth_of"] == "object" for r in result.rows)
+    world, memdir = tmp_path / "world-small-3", tmp_path / "memory-small-3"
+    suite = Suite(world.name, load_dataset(world, format="sim").cases, memdir)
+    rows = run_eval(
+        [suite],
+        ["meta-memory"],
+        [3],
+        tmp_path / "eval",
+        lambda seed, memory: open_models(memory, Settings(embedder="fake:hash-64"), seed=seed),
+        progress=False,
+    )
+    key = ("id", "answer", "error", "success@15", "success@5")
+    assert [tuple(r[k] for k in key) for r in rows] == [tuple(r[k] for k in key) for r in result.rows]
+    assert format_table(summarize(rows)) == table
+    every = methods_table(rows, ["meta-memory"]).splitlines()[-1]
+    assert f"| meta-memory | {100 * result.summary['basic']['success@15']:.1f} |" in every, every
+    assert f"({result.rows[0]['truth'][0]:.1f}, {result.rows[0]['truth'][1]:.1f})" in report
     # a second run reuses the recorded world and the stored memory
     again = run_demo(
         tmp_path, size="small", seed=3, per_category=5, embedder_spec="fake:hash-64", progress=False

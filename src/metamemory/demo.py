@@ -18,9 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from .categories import CATEGORIES
-from .eval.base import Case
 from .eval.metrics import summarize
-from .eval.rows import ResultRow, row_error
+from .eval.rows import row_error
 from .redact import scrub
 
 log = logging.getLogger(__name__)
@@ -46,9 +45,14 @@ def run_demo(
     progress: bool = True,
 ) -> DemoResult:
     """Run the demo into ``out_dir`` (reusing a world/memory already there) and return its results."""
-    from .agent.ask import answer_question
     from .backends.registry import resolve
+    from .config import Settings
+    from .eval.base import MethodConfig
+    from .eval.datasets import load_dataset
+    from .eval.methods import make_method
+    from .eval.runner import answer_case
     from .memory import Memory
+    from .models import open_models
     from .sim.build import build_sim_memory
     from .sim.questions import write_questions
     from .sim.record import ensure_sim_world
@@ -62,29 +66,30 @@ def run_demo(
     result.timings["world"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    questions = json.loads(write_questions(world_dir, n_per_category=per_category, seed=seed).read_text())
+    write_questions(world_dir, n_per_category=per_category, seed=seed)
+    # the cases `metamemory eval` reads from the same file: the truth is the thing's own position
+    cases = load_dataset(world_dir, format="sim").cases
     embedder = resolve("embedder", embedder_spec)
     memdir = build_sim_memory(world_dir, out / f"memory-{size}-{seed}", drop_rate, embedder, seed, progress)
     with Memory.open(memdir, embedder=embedder) as memory:
-        vlm = resolve("vlm", "sim", recordings=memory.recording_paths(), drop_rate=drop_rate, seed=seed)
+        # the models `eval` and `ask` give a simulated memory (the sim VLM), with the demo's seed
+        vlm, _ = open_models(memory, Settings(embedder=embedder_spec), seed=seed)
+        method = make_method("meta-memory", MethodConfig(vlm=vlm, seed=seed))
         result.timings["build"] = time.perf_counter() - t
 
         t = time.perf_counter()
         maps = out / "cogmaps"
         maps.mkdir(parents=True, exist_ok=True)
-        for q in _progress(questions, progress, "answering"):
-            case = Case(q["id"], q["category"], q["question"], tuple(q["answer"][:2]), "sim", world_dir.name)
-            t_q = time.perf_counter()
-            answer = answer_question(memory, q["question"], vlm=vlm, planner="rules")
-            row = ResultRow.of(answer, case, "meta-memory", seed, world_dir.name, time.perf_counter() - t_q)
+        for case in _progress(cases, progress, "answering"):
+            answer, row = answer_case(method, case, memory, seed, world_dir.name)
             if answer.cognitive_map is not None:
-                path = maps / f"{q['id']}.png"
+                path = maps / f"{case.id}.png"
                 answer.cognitive_map.save(path)
                 row.map = str(path.relative_to(out))
             result.rows.append(row.to_json(compact=True))
         result.timings["answer"] = time.perf_counter() - t
         overview = write_trajectory_map(memory, out / "memory-map.png")
-    result.summary = summarize({**r, "error": row_error(r)} for r in result.rows)
+    result.summary = summarize(result.rows)
     (out / "results.jsonl").write_text(scrub("".join(json.dumps(r) + "\n" for r in result.rows)))
     result.report = write_report(result, overview)
     return result
@@ -96,6 +101,10 @@ def _progress(items: list[Any], enabled: bool, desc: str):
     from tqdm import tqdm
 
     return tqdm(items, desc=desc, unit="q", dynamic_ncols=True)
+
+
+def _point(p: list[float] | None) -> str:
+    return "-" if p is None else f"({p[0]:.1f}, {p[1]:.1f})"
 
 
 def format_table(summary: dict[str, dict[str, Any]]) -> str:
@@ -120,7 +129,7 @@ def write_report(result: DemoResult, overview: Path) -> Path:
         img = f'<a href="{r["map"]}"><img src="{r["map"]}" width="260"></a>' if r["map"] else ""
         rows.append(
             f"<tr class={'ok' if ok else 'bad'}><td>{r['id']}</td><td>{r['category']}</td>"
-            f"<td>{html.escape(r['question'])}</td><td>{r['truth']}</td><td>{r['answer']}</td><td>{err}</td>"
+            f"<td>{html.escape(r['question'])}</td><td>{_point(r['truth'])}</td><td>{_point(r['answer'])}</td><td>{err}</td>"
             f"<td>{html.escape(r['reasoning'] or r['reason'] or '')}</td><td>{img}</td></tr>"
         )
     table = format_table(result.summary).splitlines()
@@ -137,7 +146,8 @@ tr.bad td:nth-child(6){{color:#a00}}</style></head><body>
 <h1>metamemory demo: simulated campus</h1>
 <p>Perception is <b>simulated</b> (<code>sim</code>: captions from ground-truth visibility with objects dropped
 by distance and size; image checks from full visibility with a small error rate). Embedder: bundled
-all-MiniLM-L6-v2. Planner: offline rules. Success = answer within 15 m (and 5 m) of the ground truth, planar.
+all-MiniLM-L6-v2. Planner: offline rules. Success = answer within 15 m (and 5 m) of the thing's own position, planar, scored as
+<code>metamemory eval</code> scores it.
 Timings: {timings}.</p>
 <table>{summary_html}</table>
 <h2>Memory</h2><img src="{overview.relative_to(out)}" width="600">

@@ -50,11 +50,14 @@ def summarize(
 ) -> dict[str, dict[str, Any]]:
     """Per-category (and ``"all"``) success rates at each threshold plus error stats.
 
-    ``rows`` need ``category`` and ``error``.
+    ``rows`` need ``category`` and ``error`` (None: unanswered). The demo's table is this over
+    the :class:`~metamemory.eval.rows.ResultRow` lines ``eval`` writes for the same cases, so the
+    two agree by construction (``tests/test_demo.py``).
     """
     by_cat: dict[str, list[float]] = {}
     for r in rows:
-        by_cat.setdefault(r["category"], []).append(float(r["error"]))
+        error = math.inf if r.get("error") is None else float(r["error"])
+        by_cat.setdefault(r["category"], []).append(error)
     by_cat["all"] = [e for errs in by_cat.values() for e in errs]
     out = {}
     for cat, errs in by_cat.items():

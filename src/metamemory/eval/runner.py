@@ -22,6 +22,7 @@ from .rows import ResultRow
 if TYPE_CHECKING:
     from ..backends.base import LLM, VLM
     from ..memory_dir import MemoryDir
+    from ..types import Answer
 
 log = logging.getLogger(__name__)
 
@@ -102,11 +103,19 @@ def run_eval(
     return rows
 
 
-def answer_row(method: Any, case: Case, memory: MemoryDir, seed: int, suite_name: str) -> dict[str, Any]:
-    """Answer ``case`` with ``method`` and return its :class:`~metamemory.eval.rows.ResultRow` as JSON."""
+def answer_case(
+    method: Any, case: Case, memory: MemoryDir, seed: int, suite_name: str
+) -> tuple[Answer, ResultRow]:
+    """Answer ``case`` with ``method``: the answer and its scored row (the one scoring of ``eval``
+    and the demo)."""
     t = time.perf_counter()
     answer = method.answer(case, memory)
-    return ResultRow.of(answer, case, method.name, seed, suite_name, time.perf_counter() - t).to_json()
+    return answer, ResultRow.of(answer, case, method.name, seed, suite_name, time.perf_counter() - t)
+
+
+def answer_row(method: Any, case: Case, memory: MemoryDir, seed: int, suite_name: str) -> dict[str, Any]:
+    """Answer ``case`` with ``method`` and return its :class:`~metamemory.eval.rows.ResultRow` as JSON."""
+    return answer_case(method, case, memory, seed, suite_name)[1].to_json()
 
 
 def _jsonable(value: Any) -> Any:
