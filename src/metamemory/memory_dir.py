@@ -63,6 +63,7 @@ from .memory_meta import (
     SERVER_PREFIXES,
     DamagedMemoryError,
     check_store_uri,
+    posted_recordings,
     progress_count,
     read_meta,
     recorded,
@@ -291,8 +292,8 @@ class MemoryDir:
             from .topomap import TopoMap
 
             ids, xyz, times = mappable(*self.store.positions())
-            recordings = [recording_of(i) for i in ids]
-            self._topomap = TopoMap.load_or_build(self.root / TOPOMAP_FILE, ids, xyz, times, recordings)
+            recordings, posted = [recording_of(i) for i in ids], posted_recordings(self.recordings(), self.root)
+            self._topomap = TopoMap.load_or_build(self.root / TOPOMAP_FILE, ids, xyz, times, recordings, posted=posted)
             self._topomap_count = count
         return self._topomap
 

@@ -181,3 +181,21 @@ def check_store_uri(root: Path, uri: str, where: str) -> str:
             "Fix store_uri, or move the file into the directory"
         )
     return str(Path(target).resolve())
+
+
+#: the format ``memory.json`` records for segments posted to a served memory (``POST /v1/segments``)
+POSTED_FORMAT = "api"
+#: the folder of a memory directory where a served memory spools posted frames, one batch a folder
+INBOX_DIR = "inbox"
+
+
+def posted_recordings(recordings: dict[str, dict[str, Any]], root: Path) -> frozenset[str]:
+    """The recordings posted to a served memory (JSON segments, or frames spooled to its inbox):
+    sightings nobody walked to on this memory's map, which the map joins to its nearest walked part
+    (:func:`metamemory.topomap.graph.bridge_pairs`)."""
+    inbox = Path(root) / INBOX_DIR
+    return frozenset(
+        rid
+        for rid, r in recordings.items()
+        if r.get("format") == POSTED_FORMAT or Path(str(r.get("path", ""))).parent == inbox
+    )

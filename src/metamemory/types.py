@@ -18,6 +18,11 @@ if TYPE_CHECKING:  # PIL is a core dependency, but keep import time low for the 
 
 #: the reason an answer gives, at its start, when it refuses: the memory never saw the thing asked about
 NOT_SEEN = "not seen"
+#: why a position answer has no route: its place and the start lie on parts of the map nothing joins
+NO_ROUTE_REASON = (
+    "no route: the answer lies on a part of the map that no walk joins to the start "
+    "(posted memories join the nearest walked place within 20 m); record a path between them"
+)
 
 
 @dataclass(frozen=True)
@@ -213,6 +218,13 @@ class Answer:
         (which names the nearest miss)."""
         return not self.answered and self.reason.startswith(NOT_SEEN)
 
+    @property
+    def route_reason(self) -> str | None:
+        """Why a position answer has no route from its start (None when it has one)."""
+        if self.route or self.route_start is None or self.seen_from is None:
+            return None
+        return NO_ROUTE_REASON
+
     def answer_json(self) -> dict[str, Any] | None:
         """The answer in the shape of its kind: ``{x, y}`` for a position, the value's JSON otherwise."""
         if self.kind != "position":
@@ -237,6 +249,7 @@ class Answer:
                 "start": None if self.route_start is None else self.route_start.to_json(),
                 "waypoints": [list(p) for p in self.route],
                 "length": self.route_length,
+                "reason": self.route_reason,
             },
             "trace": None if self.trace is None else self.trace.to_json(),
         }

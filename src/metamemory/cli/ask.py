@@ -310,6 +310,8 @@ def format_answer(answer: Any) -> str:
         lines.append(f"route     {len(answer.route)} waypoints, {answer.route_length:.1f} m{origin}")
         if start is not None and start.note:
             lines.append(f"          {safe(start.note)}")
+    elif answer.route_reason:
+        lines.append(f"route     {answer.route_reason}")
     lines.append(
         f"trace     {totals.get('steps', 0)} steps, {totals.get('tool_calls', 0)} tool calls, "
         f"{totals.get('model_calls', 0)} model calls, {totals.get('prompt_tokens', 0) + totals.get('completion_tokens', 0)} "

@@ -134,6 +134,7 @@ def answer_view(result: dict[str, Any]) -> Any:
         evidence=[ns(**e) for e in result.get("evidence", [])],
         route=[tuple(p) for p in route.get("waypoints", [])],
         route_length=route.get("length"),
+        route_reason=route.get("reason"),
         route_start=None
         if start is None
         else ns(

@@ -38,12 +38,11 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import RecordingError
+from ..memory_meta import INBOX_DIR
 from ..recordings.base import CAMERA_DIR, ODOMETRY_FILE
 from ..validate import InvalidValueError, check_coordinate, check_time, check_yaw
 from .errors import InvalidRequestError
 
-#: the spool folder inside the memory directory
-INBOX_DIR = "inbox"
 #: the manifest of a spooled batch (written last, before the rename)
 MANIFEST = "batch.json"
 #: the most frames one upload may hold (the body limit bounds the bytes)

@@ -51,43 +51,52 @@ class LiveTopoMap:
 
     def current(self) -> TopoMap:
         """The map over every stored position now."""
+        from ..memory_meta import posted_recordings
+
         with self._lock:
             store = self._memory.store
             count = store.count()
+            # a posted recording is entered in memory.json just after its store write
+            posted = posted_recordings(self._memory.recordings(), self._memory.root)
             if self._map is not None and count == self._count:
+                if self._map.posted != posted:
+                    self._map, self._dirty = self._map.with_posted(posted), True
                 return self._map
             if self._map is None:
                 self._map = self._load()
                 self._known = set(self._map.ids)
                 self._count = self._map.n
                 if self._count == count:
+                    self._map = self._map.with_posted(posted)
                     return self._map
             from ..validate import mappable
 
             ids, xyz, times = mappable(*store.positions())  # a row no map can hold stays out
-            self._map = self._grown(self._map, ids, xyz, times)
+            self._map = self._grown(self._map, ids, xyz, times, posted)
             self._count = count
             self._dirty = True
             return self._map
 
-    def _grown(self, old: TopoMap, ids: list[str], xyz: np.ndarray, times: np.ndarray) -> TopoMap:
+    def _grown(
+        self, old: TopoMap, ids: list[str], xyz: np.ndarray, times: np.ndarray, posted: frozenset[str]
+    ) -> TopoMap:
         from ..topomap import TopoMap
 
         known = self._known
         new = [k for k, i in enumerate(ids) if i not in known]
         if not new and len(known) == len(ids):  # the same memories (rows left out of the map aside)
-            return old
+            return old.with_posted(posted)
         if new and len(known) + len(new) == len(ids):  # only grown: extend a copy by the new ones
             rows = np.asarray(new, dtype=np.intp)
             new_ids = [ids[k] for k in new]
-            grown = old.extended(new_ids, xyz[rows], times[rows], recordings_of(new_ids))
+            grown = old.extended(new_ids, xyz[rows], times[rows], recordings_of(new_ids), posted=posted)
             known.update(new_ids)
             self.extensions += 1
             return grown
         # memories removed or replaced (or none new): built again from the store
         self.rebuilds += 1
         self._known = set(ids)
-        return TopoMap.build(ids, xyz, times, recordings_of(ids))
+        return TopoMap.build(ids, xyz, times, recordings_of(ids), posted=posted)
 
     def save(self, path: Any) -> bool:
         """Write the map to ``path`` if it changed since it was last written; True if written."""

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..errors import MetamemoryError
+from ..memory_meta import POSTED_FORMAT
 from ..redact import scrub
 from . import queries
 from .errors import (
@@ -69,8 +70,6 @@ MAX_WORKERS = 64
 VECTOR_LOAD_TIMEOUT = 120.0
 #: parsed at the start (no model, no store), so that the first question does not load the lexicon
 WARM_UP_QUESTION = "I am at [1, 2]. Where is the nearest red chair on the way from the gym to the library?"
-#: the format of posted segments' entry in memory.json (not a file format: nothing to rebuild from)
-POSTED_FORMAT = "api"
 #: seconds before a batch whose captioning failed is tried again (doubling, at most 10 minutes)
 RETRY_SECONDS = 30.0
 #: seconds between writes of the changed topological map and word statistics to the memory folder

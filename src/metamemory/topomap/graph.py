@@ -72,19 +72,76 @@ def consecutive_pairs(
     return a[keep], b[keep]
 
 
-def make_graph(xy: np.ndarray, times: np.ndarray, rec: np.ndarray, knn: np.ndarray, max_step: float) -> Any:
+def make_graph(
+    xy: np.ndarray,
+    times: np.ndarray,
+    rec: np.ndarray,
+    knn: np.ndarray,
+    max_step: float,
+    posted: np.ndarray | None = None,
+) -> Any:
     """The symmetric CSR adjacency matrix: radius-neighbour edges plus consecutive edges,
-    each undirected edge once per direction, weighted by planar distance."""
-    from scipy.sparse import csr_matrix
-
+    each undirected edge once per direction, weighted by planar distance. ``posted`` (a mask of
+    the nodes nobody walked to: segments posted to a served memory) adds :func:`bridge_pairs`."""
     n, k = knn.shape
     flat = knn.ravel()
     ok = flat >= 0
     ki = np.repeat(np.arange(n, dtype=np.int64), k)[ok]
     kj = flat[ok].astype(np.int64)
     ci, cj = consecutive_pairs(xy, times, rec, max_step)
-    i = np.concatenate([ki, ci])
-    j = np.concatenate([kj, cj])
+    graph = _csr(xy, np.concatenate([ki, ci]), np.concatenate([kj, cj]))
+    if posted is not None and posted.any():
+        bi, bj = bridge_pairs(xy, graph, posted, max_step)
+        if bi.size:
+            graph = _csr(xy, np.concatenate([ki, ci, bi]), np.concatenate([kj, cj, bj]))
+    return graph
+
+
+#: how many nearest nodes a posted part of the map looks among for one outside it
+BRIDGE_CANDIDATES = 32
+
+
+def bridge_pairs(xy: np.ndarray, graph: Any, posted: np.ndarray, max_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Edges that join each part of the map made only of posted nodes to the rest of it.
+
+    A built recording is a walk: its segments are joined one to the next. A posted segment (or a
+    posted batch of frames) is a sighting nobody walked to on this map, so a part of the map that
+    holds only posted nodes joins the nearest node outside it by one straight edge, if that is at
+    most ``max_step`` away (the longest step a walk itself may take): the way a route's own ends
+    join the map. Further away, it stays apart (no route, and the answer says so). The nearest
+    outside node is looked for among each node's :data:`BRIDGE_CANDIDATES` nearest.
+    """
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    empty = np.zeros(0, dtype=np.int64)
+    n = len(xy)
+    _, labels = connected_components(graph, directed=False)
+    walked = np.zeros(labels.max() + 1, dtype=bool)
+    walked[labels[~posted]] = True
+    idx = np.nonzero(~walked[labels])[0]
+    if idx.size == 0 or idx.size == n and labels.max() == 0:
+        return empty, empty
+    k = min(BRIDGE_CANDIDATES, n)
+    d, j = cKDTree(xy).query(xy[idx], k=k, distance_upper_bound=np.nextafter(max_step, np.inf))
+    d, j = d.reshape(len(idx), k), j.reshape(len(idx), k)
+    other = (j < n) & (labels[np.minimum(j, n - 1)] != labels[idx][:, None])
+    d = np.where(other, d, np.inf)
+    best = d.argmin(axis=1)
+    rows = np.arange(len(idx))
+    gap, near = d[rows, best], j[rows, best]
+    # the shortest gap of each posted part
+    order = np.lexsort((gap, labels[idx]))
+    first = np.r_[True, labels[idx][order][1:] != labels[idx][order][:-1]]
+    pick = order[first]
+    pick = pick[np.isfinite(gap[pick])]
+    return idx[pick].astype(np.int64), near[pick].astype(np.int64)
+
+
+def _csr(xy: np.ndarray, i: np.ndarray, j: np.ndarray) -> Any:
+    from scipy.sparse import csr_matrix
+
+    n = len(xy)
     lo, hi = np.minimum(i, j), np.maximum(i, j)
     key = np.sort(lo * n + hi)  # sort + diff: much faster than np.unique's hashing here
     if key.size:  # no edges at all (every node isolated) is a valid, empty graph

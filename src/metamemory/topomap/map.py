@@ -39,8 +39,11 @@ class TopoMap:
         max_neighbors: int,
         max_step: float,
         graph: Any | None = None,
+        posted: frozenset[str] = frozenset(),
     ) -> None:
         # Use build()/load(); this constructor trusts its arguments.
+        #: recordings posted to a served memory (sightings nobody walked to: see graph.bridge_pairs)
+        self.posted = frozenset(posted)
         self._ids = ids
         self._xy = xy
         self._times = times
@@ -66,12 +69,14 @@ class TopoMap:
         link_radius: float = LINK_RADIUS,
         max_neighbors: int = MAX_NEIGHBORS,
         max_step: float | None = None,
+        posted: Sequence[str] = (),
     ) -> TopoMap:
         """Build the map from memory positions ((n, 2) or (n, 3); x, y used) and times (n,).
 
         ``recording_ids`` (one per id, default: all one recording) decide which segments are
         consecutive. ``max_step`` (default ``5 * link_radius``) is the longest consecutive step
-        that still counts as an edge.
+        that still counts as an edge. ``posted`` names recordings posted to a served memory: a
+        part of the map made only of them joins the rest (:func:`.graph.bridge_pairs`).
         """
         link_radius, max_neighbors, max_step = check_params(link_radius, max_neighbors, max_step)
         ids, xy, t, rec = validate(ids, positions, times, recording_ids)
@@ -92,12 +97,27 @@ class TopoMap:
             link_radius,
             max_neighbors,
             max_step,
+            posted=frozenset(posted),
         )
         tm._tree = tree
         return tm
 
     def _make_graph(self) -> Any:
-        return make_graph(self._xy, self._times, self._rec, self._knn, self.max_step)
+        mask = None
+        if self.posted:
+            codes = [c for c, name in enumerate(self._rec_names) if name in self.posted]
+            mask = np.isin(self._rec, codes)
+        return make_graph(self._xy, self._times, self._rec, self._knn, self.max_step, mask)
+
+    def with_posted(self, posted: Sequence[str]) -> TopoMap:
+        """This map, or a new one whose graph treats ``posted`` as the posted recordings."""
+        if frozenset(posted) == self.posted:
+            return self
+        other = copy.copy(self)
+        other.posted = frozenset(posted)
+        other._graph = other._make_graph()
+        other._labels, other._fp = None, None
+        return other
 
     def add(
         self,
@@ -129,11 +149,15 @@ class TopoMap:
         positions: Any,
         times: Any,
         recording_ids: Sequence[str] | None = None,
+        posted: Sequence[str] | None = None,
     ) -> TopoMap:
         """A new map: this one with the new memories inserted as :meth:`add` inserts them; this
         map is left as it was (a reader holding it is never affected). The node arrays are shared
-        until :meth:`add` replaces them (it never writes into them)."""
+        until :meth:`add` replaces them (it never writes into them). ``posted``: the posted
+        recordings now (default: this map's)."""
         grown = copy.copy(self)
+        if posted is not None:
+            grown.posted = frozenset(posted)
         grown._tree = self._get_tree()  # built once, kept by this map for its own queries
         grown.add(ids, positions, times, recording_ids)
         return grown
@@ -291,10 +315,11 @@ class TopoMap:
         link_radius: float = LINK_RADIUS,
         max_neighbors: int = MAX_NEIGHBORS,
         max_step: float | None = None,
+        posted: Sequence[str] = (),
     ) -> TopoMap:
         """Reuse the cached map when it was built from exactly these memories with the same
         parameters; extend it with :meth:`add` when the memories only grew (the cache holds a
         prefix of ``ids``); otherwise rebuild. The cache is (re)written whenever it changes."""
         return persist.load_or_build(
-            cls, cache_path, ids, positions, times, recording_ids, link_radius, max_neighbors, max_step
+            cls, cache_path, ids, positions, times, recording_ids, link_radius, max_neighbors, max_step, posted
         )

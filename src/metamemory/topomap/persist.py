@@ -55,6 +55,7 @@ def save(tm: TopoMap, path: str | os.PathLike[str]) -> None:
             rec_names=np.asarray(tm._rec_names, dtype=str),
             knn=tm._knn,
             params=np.array([tm.link_radius, tm.max_neighbors, tm.max_step]),
+            posted=np.asarray(sorted(tm.posted), dtype=str),
             indptr=g.indptr,
             indices=g.indices,
             data=g.data,
@@ -88,6 +89,7 @@ def load(cls: type[TopoMap], path: str | os.PathLike[str]) -> TopoMap:
                 int(max_neighbors),
                 max_step,
                 graph=graph,
+                posted=frozenset(str(x) for x in z["posted"]) if "posted" in z else frozenset(),
             )
             tm._fp = str(z["fingerprint"])
     except TopoMapError:
@@ -131,9 +133,10 @@ def load_or_build(
     link_radius: float,
     max_neighbors: int,
     max_step: float | None,
+    posted: Sequence[str] = (),
 ) -> TopoMap:
     """The cached map when it fits these memories and parameters, else one extended or rebuilt
-    (see TopoMap.load_or_build)."""
+    (see TopoMap.load_or_build); a cache built with other posted recordings gets its graph again."""
     params = check_params(link_radius, max_neighbors, max_step)
     ids_v, xy, t, rec = validate(ids, positions, times, recording_ids)
     cache_path = Path(cache_path)
@@ -147,14 +150,20 @@ def load_or_build(
             log.warning("%s: cannot use the topological map (%s); rebuilding it", cache_path, e)
             cached = None
         if cached is not None and (cached.link_radius, cached.max_neighbors, cached.max_step) == params:
+            regraphed = cached.posted != frozenset(posted)
+            if regraphed:
+                cached.posted = frozenset(posted)
+                cached._graph = cached._make_graph()
             m = cached.n
             if m == len(ids_v) and cached.fingerprint == fingerprint(ids_v, xy, t, rec):
+                if regraphed:
+                    save_quietly(cached, cache_path)
                 return cached
             if m < len(ids_v) and cached.fingerprint == fingerprint(ids_v[:m], xy[:m], t[:m], rec[:m]):
                 cached.add(ids_v[m:], xy[m:], t[m:], rec[m:])
                 save_quietly(cached, cache_path)
                 return cached
-    tm = cls.build(ids_v, xy, t, rec, *params)
+    tm = cls.build(ids_v, xy, t, rec, *params, posted=posted)
     save_quietly(tm, cache_path)
     return tm
 
