@@ -11,17 +11,20 @@ import json
 
 import pytest
 
+from metamemory.backends.sim import SimulatedVLM
+from metamemory.cli import main
 from metamemory.config import Settings
 from metamemory.demo import format_table, run_demo
 from metamemory.eval.datasets import load_dataset
 from metamemory.eval.metrics import summarize
 from metamemory.eval.report import methods_table
 from metamemory.eval.runner import Suite, run_eval
+from metamemory.memory import Memory
 from metamemory.models import open_models
 
 
 @pytest.mark.slow
-def test_demo_runs_end_to_end_and_writes_a_report(tmp_path):
+def test_demo_runs_end_to_end_and_writes_a_report(tmp_path, capsys):
     result = run_demo(
         tmp_path, size="small", seed=3, per_category=5, embedder_spec="fake:hash-64", progress=False
     )
@@ -58,6 +61,17 @@ def test_demo_runs_end_to_end_and_writes_a_report(tmp_path):
     every = methods_table(rows, ["meta-memory"]).splitlines()[-1]
     assert f"| meta-memory | {100 * result.summary['basic']['success@15']:.1f} |" in every, every
     assert f"({result.rows[0]['truth'][0]:.1f}, {result.rows[0]['truth'][1]:.1f})" in report
+    # one default-backend rule: Memory.open(...).ask, `ask` and `build` give a simulated memory
+    # (recording) the simulated perception without being told
+    question = result.rows[0]["question"]
+    with Memory.open(memdir) as memory:
+        assert isinstance(memory.default_vlm(), SimulatedVLM)
+        library = memory.ask(question).to_json()
+    capsys.readouterr()
+    assert main(["-q", "ask", question, "--memory", str(memdir), "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    assert cli["answer"] == library["answer"] and cli["evidence"] == library["evidence"]
+    assert main(["-q", "build", str(world), "--memory", str(tmp_path / "built"), "--embedder", "fake:hash-64"]) == 0
     # a second run reuses the recorded world and the stored memory
     again = run_demo(
         tmp_path, size="small", seed=3, per_category=5, embedder_spec="fake:hash-64", progress=False

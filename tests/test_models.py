@@ -45,3 +45,13 @@ def test_other_memories_get_no_vlm_unless_one_is_named(tmp_path):
 def test_a_named_vlm_wins_over_the_simulated_default(tmp_path):
     vlm, _ = open_models(_Memory({"rec": _sim_world(tmp_path / "w")}), Settings(vlm="fake"))
     assert isinstance(vlm, ScriptedVLM)
+
+
+def test_one_rule_for_the_default_vlm(tmp_path):
+    from metamemory.models import default_vlm_spec
+
+    sim, real = _sim_world(tmp_path / "w"), tmp_path / "real"
+    real.mkdir()
+    assert default_vlm_spec({"a": sim}) == "sim"  # what build, ask, serve, mcp and Memory.ask pick
+    assert default_vlm_spec({"a": sim}, "openai:gpt-4o") == "openai:gpt-4o"  # a named one wins
+    assert default_vlm_spec({"a": real}) is None and default_vlm_spec({}) is None

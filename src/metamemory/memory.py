@@ -42,10 +42,23 @@ class Memory(MemoryDir):
         when it asks when, how long or whether. ``now`` is the asker's time (ISO 8601, unix seconds or
         a datetime; default: the memory's last recorded time). See
         :func:`metamemory.agent.ask.answer_question`: ``options`` are its ``use_images``, ``tools``,
-        ``time_window``, ``max_steps``, ``map_reader``."""
+        ``time_window``, ``max_steps``, ``map_reader``. ``vlm`` None is this memory's default, as
+        the command line picks it (:func:`metamemory.models.default_vlm_spec`: the simulated
+        perception for a simulated memory, else no VLM)."""
         from .agent.ask import answer_question
 
+        if vlm is None:
+            vlm = self.default_vlm()
         return answer_question(self, question, llm=llm, vlm=vlm, at=at, planner=planner, now=now, **options)
+
+    def default_vlm(self) -> VLM | None:
+        """The VLM ``ask``, ``serve`` and ``mcp`` give this memory when none is named (resolved once)."""
+        if not hasattr(self, "_default_vlm"):
+            from .config import Settings
+            from .models import open_models
+
+            self._default_vlm = open_models(self, Settings())[0]
+        return self._default_vlm
 
     @staticmethod
     def connect(url: str, token: str | None = None) -> RemoteMemory:

@@ -44,7 +44,7 @@ async def test_the_four_tools_and_their_input_schemas(fake_service, mode):
 
     ask = tools["ask"].input_schema
     assert ask["required"] == ["question"]
-    assert set(ask["properties"]) == {"question", "x", "y", "include_trace"}
+    assert set(ask["properties"]) == {"question", "at", "x", "y", "include_trace"}
     assert (
         ask["properties"]["question"]["minLength"] == 1 and ask["properties"]["question"]["maxLength"] == 2000
     )
@@ -120,17 +120,29 @@ async def test_no_answer_is_a_result_with_its_reason_not_an_error(fake_service):
     ("arguments", "says"),
     [
         ({"question": "Where is it?", "x": 3}, "both x and y"),
-        ({"question": "   "}, "question is empty"),
-        ({"question": ""}, "question"),
-        ({"question": "q" * 2001}, "question"),
-        ({"question": "Where?", "x": 1e9, "y": 0}, "x"),
-        ({"x": 1, "y": 2}, "question"),
+        ({"question": "   "}, "field 'question' must be a non-empty text"),
+        ({"question": ""}, "field 'question' must be a non-empty text"),
+        ({"question": "q" * 2001}, "ask in at most 2000"),
+        ({"question": "Where?", "x": 1e9, "y": 0}, "x: Input should be less than or equal to 1000000"),
+        ({"x": 1, "y": 2}, "question: Field required"),
+        ({"question": "Where?", "at": [1]}, "at: List should have at least 2 items"),
+        ({"question": "Where?", "at": [1, 2], "x": 1, "y": 2}, "give where the asker is once"),
+        ({"question": "Where?", "where": [1, 2]}, "unknown argument(s) 'where': this tool takes question, at"),
     ],
 )
 async def test_bad_ask_arguments_are_refused_before_the_service(fake_service, arguments, says):
     result = await _call(fake_service, "ask", arguments)
-    assert result.is_error and says in _text(result)
+    text = _text(result)
+    assert result.is_error and says in text, text
+    assert "pydantic" not in text and "input_value" not in text  # the service's words, not a dump
     assert fake_service.calls == []
+
+
+@pytest.mark.parametrize("where", [{"at": [1, -2]}, {"at": [1, -2, 0.5]}, {"x": 1, "y": -2}])
+async def test_ask_takes_at_like_http_with_x_and_y_as_aliases(fake_service, where):
+    result = await _call(fake_service, "ask", {"question": "Where is the sofa?", **where})
+    assert not result.is_error, _text(result)
+    assert fake_service.calls[0][2] == {"at": (1.0, -2.0)}
 
 
 async def test_route(fake_service):

@@ -43,7 +43,9 @@ def test_only_posted_parts_are_bridged_and_build_equals_extend(tmp_path):
     route = tm.shortest_path((0, 0), (9.5, -8))
     assert route is not None and route.length == pytest.approx(10 + np.hypot(0.5, 8), abs=1e-6)
     assert tm.shortest_path((0, 0), (9, -60)) is None  # beyond max_step (20 m)
-    assert TopoMap.build(ids, xy, np.arange(len(xy), dtype=float), rec).shortest_path((0, 0), (9.5, -8)) is None
+    assert (
+        TopoMap.build(ids, xy, np.arange(len(xy), dtype=float), rec).shortest_path((0, 0), (9.5, -8)) is None
+    )
     grown = TopoMap.build(ids[:20], xy[:20], np.arange(20.0), rec[:20]).extended(
         ids[20:], xy[20:], np.arange(20.0, 22.0), rec[20:], posted=["api"]
     )

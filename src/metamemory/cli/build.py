@@ -92,6 +92,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     from ..building.pipeline import BuildIncompleteError, build_memory
     from ..building.resume import adopt_grown_recording, check_captions_settings
     from ..memory import META_FILE, Memory
+    from ..models import default_vlm_spec
     from ..recordings import open_recording
 
     settings = backend_settings(args, vlm=args.vlm, concurrency=args.concurrency)
@@ -124,12 +125,13 @@ def cmd_build(args: argparse.Namespace) -> int:
     caption_only = recording.format == "captions"
     vlm = None
     if not caption_only:
-        if not settings.vlm:
+        spec = default_vlm_spec({recording.id: recording.path}, settings.vlm)  # sim for a simulated one
+        if not spec:
             raise MetamemoryError(
                 "no VLM configured to caption the frames: pass --vlm (openai:gpt-4o with OPENAI_API_KEY, "
                 "ollama:qwen2.5vl:7b, vllm:MODEL --base-url URL) or --vlm sim for simulated recordings"
             )
-        vlm = resolve("vlm", settings.vlm, recordings={recording.id: recording.path}, **backend_options)
+        vlm = resolve("vlm", spec, recordings={recording.id: recording.path}, **backend_options)
     log.info("building %s (%s, id %s) into %s", recording.path, recording.format, recording.id, memdir)
     with memory:
         stats = build_memory(

@@ -13,13 +13,15 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Annotated
 
-from mcp.server.mcpserver import MCPServer
 from mcp.server.mcpserver.exceptions import ToolError
 from mcp.types import CallToolResult, TextContent, ToolAnnotations
 from pydantic import BaseModel, Field
 
+from ..errors import MetamemoryError
 from ..redact import scrub
-from .errors import call_service
+from ..serve.service import check_question
+from .arguments import CheckedMCPServer
+from .errors import call_service, client_message
 from .protocol import MemoryServiceLike
 from .schemas import (
     DEFAULT_LIMIT,
@@ -55,7 +57,8 @@ seen") when the memory holds nothing that supports an answer, with the closest m
 the memories the answer rests on (id, caption, position); `route`: a walking route to the answer
 (`waypoints`, `length` in metres) whose `start.source` says where it starts: "at" (the x, y you
 gave), "question" (a position stated in the question), "landmark" (the start of a "from A to B"
-question) or "last_pose" (where the recording ended). Give x and y together, or neither.
+question) or "last_pose" (where the recording ended). Give where you are as `at` [x, y], as HTTP
+takes it (or `x` and `y`), or not at all; an argument the tool does not take is an error.
 Can take seconds, longer when the server uses an LLM planner."""
 
 ROUTE = """\
@@ -81,36 +84,47 @@ and time range for ask, route and search_memories."""
 _READ_ONLY = ToolAnnotations(read_only_hint=True, idempotent_hint=True, open_world_hint=False)
 
 
-def build_mcp(service: MemoryServiceLike) -> MCPServer:
+def build_mcp(service: MemoryServiceLike) -> CheckedMCPServer:
     """An MCP server exposing ``ask``, ``route``, ``search_memories`` and ``memory_status`` over
     ``service``; serve it with :func:`~.transports.run_stdio` or :func:`~.transports.mcp_asgi_app`.
     The server does not own the service: whoever opened it closes it."""
     from .. import __version__
 
     with _host_owns_logging():
-        server = MCPServer("metamemory", title="metamemory", version=__version__, instructions=INSTRUCTIONS)
+        server = CheckedMCPServer("metamemory", title="metamemory", version=__version__, instructions=INSTRUCTIONS)
 
     def ask(
         question: Annotated[
             str,
             Field(
                 description="the question, in plain language",
-                min_length=1,
-                max_length=MAX_QUESTION_CHARS,
+                json_schema_extra={"minLength": 1, "maxLength": MAX_QUESTION_CHARS},
             ),
         ],
-        x: Annotated[Coordinate | None, Field(description="where the asker is: x in metres (with y)")] = None,
-        y: Annotated[Coordinate | None, Field(description="where the asker is: y in metres (with x)")] = None,
+        at: Annotated[
+            list[Coordinate] | None,
+            Field(
+                description="where the asker is, [x, y] in metres (a z is dropped), as HTTP's `at`",
+                min_length=2,
+                max_length=3,
+            ),
+        ] = None,
+        x: Annotated[Coordinate | None, Field(description="the same as at[0] (with y)")] = None,
+        y: Annotated[Coordinate | None, Field(description="the same as at[1] (with x)")] = None,
         include_trace: Annotated[
             bool, Field(description="also return the planner's full trace (large; for debugging)")
         ] = False,
     ) -> Annotated[CallToolResult, AskResult]:
-        if not question.strip():
-            raise ToolError("question is empty: ask something like 'Where is the nearest restroom?'")
+        try:
+            check_question(question)
+        except MetamemoryError as exc:  # the service's own words, as HTTP sends them
+            raise ToolError(client_message(str(exc))) from None
         if (x is None) != (y is None):
-            raise ToolError("give both x and y (where the asker is), or neither")
-        at = None if x is None or y is None else (x, y)
-        result = call_service("ask", AskResult, lambda: service.ask(question, at=at))
+            raise ToolError("give both x and y (where the asker is), or neither; or at: [x, y]")
+        if at is not None and x is not None:
+            raise ToolError("give where the asker is once: at: [x, y], or x and y")
+        where = (at[0], at[1]) if at is not None else None if x is None or y is None else (x, y)
+        result = call_service("ask", AskResult, lambda: service.ask(question, at=where))
         if not include_trace:
             result.trace = None  # often tens of kB of tool results: a model should not pay for it by default
         return _tool_result(result)
