@@ -57,6 +57,7 @@ def run_demo(
     from .sim.questions import write_questions
     from .sim.record import ensure_sim_world
     from .summary import write_trajectory_map
+    from .tools.cogmap import answer_map
 
     out = Path(out_dir)
     result = DemoResult(out)
@@ -84,7 +85,7 @@ def run_demo(
             answer, row = answer_case(method, case, memory, seed, world_dir.name)
             if answer.cognitive_map is not None:
                 path = maps / f"{case.id}.png"
-                answer.cognitive_map.save(path)
+                answer_map(answer).save(path)  # with the chosen candidate marked
                 row.map = str(path.relative_to(out))
             result.rows.append(row.to_json(compact=True))
         result.timings["answer"] = time.perf_counter() - t

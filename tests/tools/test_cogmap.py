@@ -105,3 +105,20 @@ def test_bad_input_raises(kwargs, match):
     with pytest.raises(CognitiveMapError, match=match) as e:
         render_cognitive_map(**args)
     assert isinstance(e.value, MetamemoryError)
+
+
+def test_an_answers_map_marks_the_candidate_it_chose():
+    from types import SimpleNamespace
+
+    from metamemory.tools.cogmap import answer_map, deferred_cognitive_map
+
+    args = dict(background=corridor(), routes=[], starts=[("S1", 0.0, 0.0)], ends=[],
+                candidates=[("C1", 12.0, -4.0), ("C2", 30.0, 2.0)], size_px=400)  # fmt: skip
+    plain = deferred_cognitive_map(**args)
+    assert plain.image.size == (400, 400)  # drawn (as a VLM reading it would), and still markable after
+    answer = SimpleNamespace(cognitive_map=plain, seen_from=(30.0, 2.0, 0.0), position=(31.0, 2.5))
+    marked = answer_map(answer)
+    assert "chosen (30.0, 2.0)" in marked.labels and "chosen" not in " ".join(plain.labels)
+    amber = (255, 191, 0)
+    assert count_colour(marked.image, amber) > 100 and count_colour(plain.image, amber) == 0
+    assert answer_map(SimpleNamespace(cognitive_map=None, seen_from=None, position=None)) is None

@@ -257,7 +257,9 @@ def _ask(args: argparse.Namespace) -> int:
             now=args.now,
         )
     if args.map and answer.cognitive_map is not None:
-        answer.cognitive_map.save(args.map)
+        from ..tools.cogmap import answer_map
+
+        answer_map(answer).save(args.map)  # with the chosen candidate marked
     if args.json:
         print(json.dumps(answer.to_json(), indent=2, default=float))
         return 0 if answer.answered or answer.refused else 1

@@ -317,7 +317,9 @@ class MemoryService:
         # as `ask --json` writes it (numpy numbers become floats), read back as plain JSON values
         result = json.loads(json.dumps(answer.to_json(), default=float))
         if want_map:
-            result["cognitive_map"] = png_data_url(answer.cognitive_map)
+            from ..tools.cogmap import answer_map
+
+            result["cognitive_map"] = png_data_url(answer_map(answer))
         return result
 
     def route(self, start: tuple[float, float], end: tuple[float, float]) -> dict:

@@ -71,7 +71,6 @@ class DeferredCognitiveMap(CognitiveMap):
         with self._lock:
             if self._drawn is None:
                 self._drawn = render_cognitive_map(**self._arguments)
-                self._arguments = {}
             return self._drawn
 
     @property
@@ -90,6 +89,21 @@ class DeferredCognitiveMap(CognitiveMap):
     def __repr__(self) -> str:
         return f"DeferredCognitiveMap(drawn={self.drawn})"
 
+    def marked(self, chosen: tuple[float, float]) -> DeferredCognitiveMap:
+        """The same map with the chosen candidate marked (a new map, drawn when looked at)."""
+        return DeferredCognitiveMap(**{**self._arguments, "chosen": (float(chosen[0]), float(chosen[1]))})
+
+
+def answer_map(answer: Any) -> CognitiveMap | None:
+    """An answer's cognitive map with the candidate it chose marked (where the answer's thing was
+    seen from, the candidates' own positions; else the answer's position), for a person to look at
+    (``ask --map``, the web map, the demo's report). None when MI drew no map."""
+    cmap = getattr(answer, "cognitive_map", None)
+    point = answer.seen_from if getattr(answer, "seen_from", None) is not None else answer.position
+    if cmap is None or point is None or not isinstance(cmap, DeferredCognitiveMap):
+        return cmap
+    return cmap.marked((point[0], point[1]))
+
 
 def deferred_cognitive_map(**arguments: Any) -> DeferredCognitiveMap:
     """:func:`render_cognitive_map`'s map, checked now and drawn when first looked at."""
@@ -106,6 +120,7 @@ def _check_arguments(
     title: str = "",
     size_px: int = 800,
     max_background: int = 5000,
+    chosen: tuple[float, float] | None = None,
 ) -> None:
     """What :func:`render_cognitive_map` refuses before it draws, refused the same way."""
     if not 200 <= int(size_px) <= 4000:
@@ -230,6 +245,7 @@ def render_cognitive_map(
     title: str = "",
     size_px: int = 800,
     max_background: int = 5000,
+    chosen: tuple[float, float] | None = None,
 ) -> CognitiveMap:
     """Draw the cognitive map.
 
@@ -237,7 +253,8 @@ def render_cognitive_map(
     fixed random subsample). ``routes``: objects or dicts with ``waypoints`` and ``length``
     (e.g. :class:`metamemory.topomap.Route`). ``starts`` / ``ends`` / ``candidates``:
     ``(label, x, y)``, drawn as "label (x, y)"; an empty label becomes S1, E2, C3...
-    ``direction`` ("west", "north-east", ...) draws an arrow from the first start.
+    ``direction`` ("west", "north-east", ...) draws an arrow from the first start. ``chosen``
+    (x, y) rings the candidate the answer chose.
     """
     if not 200 <= int(size_px) <= 4000:
         raise CognitiveMapError(f"cognitive map size_px must be between 200 and 4000, got {size_px}")
@@ -320,6 +337,11 @@ def render_cognitive_map(
         ax.scatter(xy[:, 0], xy[:, 1], s=90, marker=marker, c=colour, edgecolors="black", lw=0.8, zorder=5)
         handles.append(Line2D([], [], ls="", marker=marker, ms=8, color=colour, mec="black", label=legend))
         label_items += [(f"{lab} ({x:.1f}, {y:.1f})", x, y, colour) for lab, x, y in items]
+
+    if chosen is not None:
+        ax.scatter([chosen[0]], [chosen[1]], s=420, marker="o", facecolors="none", edgecolors="#ffbf00", lw=3.2, zorder=6)
+        handles.append(Line2D([], [], ls="", marker="o", ms=12, mfc="none", mec="#ffbf00", mew=2.5, label="chosen"))
+        label_items.append((f"chosen ({chosen[0]:.1f}, {chosen[1]:.1f})", chosen[0], chosen[1], "#a67c00"))
 
     if arrow is not None:
         word, ox, oy, tx, ty = arrow
