@@ -66,6 +66,11 @@ PUBLISHED: dict[str, dict[str, str | None]] = {
 
 def question_files(path: Path, sequences: list[str] | None) -> dict[str, Path]:
     """``{sequence: human_qa.json}`` for the folder (or the one file) given."""
+    if not path.exists():
+        sys.exit(
+            f"navqa: {path} does not exist. The NaVQA questions are not committed: fetch RAVEN's public "
+            "repository yourself and pass its data/questions folder (or one human_qa.json) with --questions"
+        )
     files = [path] if path.is_file() else navqa_files(path)
     found = {(f.parent.parent.name if f.parent.name == "questions" else f.parent.name): f for f in files}
     if sequences:

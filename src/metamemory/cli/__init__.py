@@ -111,8 +111,17 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ..extras import hint_for, require
+
     try:
+        require(args.command, ("sim",) if getattr(args, "sim", None) else ())
         return int(args.func(args) or 0)
+    except ModuleNotFoundError as exc:  # an optional extra's module: one line, never a traceback
+        hint = hint_for(args.command, exc)
+        if hint is None:
+            raise
+        print(f"error: {hint}", file=sys.stderr)
+        return 2
     except MetamemoryError as exc:
         print(f"error: {terminal_safe(scrub(str(exc)))}", file=sys.stderr)
         return 2
