@@ -44,12 +44,16 @@ ENVIRONMENT = [
 ]  # fmt: skip
 
 
-def readme_commands() -> list[str]:
-    """The section's shell commands: continuation lines joined, comments and blank lines dropped."""
+def section_text(section: str) -> str:
     text = README.read_text(encoding="utf-8")
-    start = text.index(SECTION)
-    end = text.find("\n## ", start + len(SECTION))
-    blocks = re.findall(r"```(?:bash|sh|console)\n(.*?)```", text[start : end if end > 0 else None], re.S)
+    start = text.index(section)
+    end = text.find("\n## ", start + len(section))
+    return text[start : end if end > 0 else None]
+
+
+def readme_commands(section: str = SECTION) -> list[str]:
+    """The section's shell commands: continuation lines joined, comments and blank lines dropped."""
+    blocks = re.findall(r"```(?:bash|sh|console)\n(.*?)```", section_text(section), re.S)
     commands = []
     for block in blocks:
         for line in block.replace("\\\n", " ").splitlines():
@@ -119,3 +123,61 @@ def test_every_command_of_the_section_runs(tmp_path, monkeypatch, capsys):
             assert out.startswith("answer    ("), out
     assert (tmp_path / "campus" / "questions.json").is_file()
     assert (tmp_path / "demo-out" / "report.html").is_file()
+
+
+# ---- the user guide's own sections, over a captions file -------------------------------------
+
+#: the sections whose commands run here, on a memory built from a captions file made below
+GUIDE = ("## Using it on your own recordings", "## Asking")
+#: (pattern, why): commands of those sections that cannot run offline, each with its reason
+NOT_OFFLINE = [
+    (r"--vlm (openai|ollama|vllm):", "needs a model endpoint (none is reachable here; tested against a fake server)"),
+    (r"--llm openai:", "needs an LLM endpoint"),
+]  # fmt: skip
+#: things the guide's questions name, placed on a corridor so that each has an answer
+GUIDE_CAPTIONS = {3: "a restroom door with a sign", 5: "a red vending machine next to a door",
+                  8: "a red fire extinguisher on the wall", 12: "A sign reads 'Library'. Shelves of books.",
+                  13: "the Library reading room, a black bar stool", 20: "A sign reads 'Gym'. A gym entrance."}  # fmt: skip
+
+
+def guide_commands() -> list[tuple[str, str | None]]:
+    """(command, why it is not run or None) for every command of the GUIDE sections."""
+    out = []
+    for section in GUIDE:
+        for command in readme_commands(section):
+            why = next((w for p, w in NOT_OFFLINE if re.search(p, command)), None)
+            out.append((re.sub(r"\s*\[([^]]*)\]", r" \1", command).strip(), why))  # [optional] given
+    return out
+
+
+def test_the_guide_has_commands_that_run_offline():
+    runs = [c for c, why in guide_commands() if why is None]
+    assert {shlex.split(c)[1] for c in runs} >= {"build", "inspect", "ask", "route"}, runs
+    assert len(runs) >= 7, runs
+
+
+@pytest.mark.slow
+def test_every_offline_command_of_the_guide_runs(tmp_path, monkeypatch, capsys):
+    from metamemory.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("METAMEMORY_EMBEDDER", "fake:hash-64")
+    from recording_fixtures import write_corridor_captions
+
+    write_corridor_captions(tmp_path / "captions.json", specials=GUIDE_CAPTIONS)
+    ran = []
+    for command, why in guide_commands():
+        if why is not None:
+            continue
+        argv = shlex.split(command)
+        assert main(argv[1:]) == 0, f"README command failed: {command}\n{capsys.readouterr().err}"
+        out = capsys.readouterr().out
+        if "--json" in argv and argv[1] in ("ask", "route"):
+            json.loads(out)  # one JSON document, as the guide says
+        ran.append(argv[1])
+    assert (tmp_path / "overview.png").is_file() and "build" in ran and "ask" in ran
+    # the guide's Python snippet, as written, over the same memory
+    snippet = re.search(r"```python\n(.*?)```", section_text("## Asking"), re.S).group(1)
+    exec(compile(snippet, "README.md (Asking)", "exec"), {})
+    printed = capsys.readouterr().out
+    assert printed.startswith("(26.0, 0.0) ['"), printed  # the bar stool's memory, its evidence ids
