@@ -137,20 +137,33 @@ class OnnxEncoder:
         """
         import numpy as np
 
-        texts = truncate_texts(texts)
-        if self.lowercase:
-            texts = [t.lower() for t in texts]
-        order = sorted(range(len(texts)), key=lambda i: -len(texts[i]))
-        out = np.empty((len(texts), self.dimension), dtype=np.float32)
-        for start in range(0, len(order), max(1, batch_size)):
-            idx = order[start : start + batch_size]
-            encodings = self.tokenizer.encode_batch([texts[i] for i in idx])
+        def run(encodings: list[Any]) -> np.ndarray:
             feed = {
                 name: np.asarray([getattr(e, _ENCODING_FIELDS[name]) for e in encodings], dtype=np.int64)
                 for name in self.inputs
             }
-            out[idx] = self.session.run([self.output], feed)[0]
-        return out
+            return self.session.run([self.output], feed)[0]
+
+        return encode_in_batches(self.tokenizer, texts, batch_size, self.dimension, self.lowercase, run)
+
+
+def encode_in_batches(
+    tokenizer: Any, texts: list[str], batch_size: int, dimension: int, lowercase: bool, run: Any
+) -> np.ndarray:
+    """``run(encodings)`` over batches of the tokenised ``texts`` (cut to MAX_EMBED_CHARS first,
+    lower-cased if the model is), longest first to pad less (as sentence-transformers does); the
+    rows come back in the texts' order."""
+    import numpy as np
+
+    texts = truncate_texts(texts)
+    if lowercase:
+        texts = [t.lower() for t in texts]
+    order = sorted(range(len(texts)), key=lambda i: -len(texts[i]))
+    out = np.empty((len(texts), dimension), dtype=np.float32)
+    for start in range(0, len(order), max(1, batch_size)):
+        idx = order[start : start + batch_size]
+        out[idx] = run(tokenizer.encode_batch([texts[i] for i in idx]))
+    return out
 
 
 def supported_inputs(names: list[str]) -> bool:

@@ -5,16 +5,20 @@
 ``st:mixedbread-ai/mxbai-embed-large-v1`` with option ``path=/path/to/model``. Nothing is ever
 downloaded. The model is opened on the first :meth:`embed` or ``dimension`` access.
 
-Two runtimes give the same vectors (within 1e-5, checked when the export is made):
+Three runtimes give the same vectors (within 1e-5: checked when the export is made, and for numpy
+by ``tests/backends/test_numpy_embedder.py``):
 
 * **onnx** (preferred): ONNX Runtime over a one-time export of the model kept in a cache folder
   (:mod:`.onnx_st`); opening it takes well under a second and never imports torch. The first use
   on a machine exports the model, which needs torch (~15-30 s once).
 * **torch**: sentence-transformers itself; importing it takes 5-10 s here.
+* **numpy** (the bundled BERT model): the weights and tokenizer the wheel ships, run in numpy
+  (:mod:`.numpy_st`): no torch and no export, about as fast as torch on this machine.
 
 ``auto`` (the default) runs onnx when ``onnxruntime`` and ``tokenizers`` are installed and the
-export succeeds, else torch. Pick one with the option ``runtime=`` or the environment variable
-``METAMEMORY_ST_RUNTIME`` (auto, onnx, torch). The embedder's name is the same either way, so a
+export is cached or succeeds, numpy when torch is not installed and no export is cached, else
+torch. Pick one with the option ``runtime=`` or the environment variable
+``METAMEMORY_ST_RUNTIME`` (auto, onnx, torch, numpy). The embedder's name is the same either way, so a
 memory built with one runtime is queried with the other. Debug logs say which one ran.
 """
 
@@ -41,7 +45,7 @@ _BUNDLED_ALIASES = {BUNDLED_MODEL, f"sentence-transformers/{BUNDLED_MODEL}"}
 BATCH_SIZE = 64
 _INSTALL_HINT = "install it with: pip install 'metamemory[st]'"
 RUNTIME_ENV = "METAMEMORY_ST_RUNTIME"
-RUNTIMES = ("auto", "onnx", "torch")
+RUNTIMES = ("auto", "onnx", "torch", "numpy")
 
 
 class _Encoder(Protocol):
@@ -67,6 +71,30 @@ class _TorchEncoder:
             normalize_embeddings=True,
             show_progress_bar=False,
         )
+
+
+def _torch_available() -> bool:
+    """Whether sentence-transformers (and so torch) can be imported (checked without importing them)."""
+    import importlib.util
+    import sys
+
+    def found(name: str) -> bool:
+        if name in sys.modules:
+            return sys.modules[name] is not None
+        try:
+            return importlib.util.find_spec(name) is not None
+        except (ImportError, ValueError):
+            return False
+
+    return all(found(m) for m in ("torch", "sentence_transformers"))
+
+
+def _cached_onnx(model: str, path: Path) -> bool:
+    """Whether an ONNX export of the model is cached here (ONNX Runtime can then run it)."""
+    try:
+        return onnx_st.available() and onnx_st.cached_export_path(model, path).exists()
+    except OSError:
+        return False
 
 
 class SentenceTransformerEmbedder(Embedder):
@@ -120,9 +148,13 @@ class SentenceTransformerEmbedder(Embedder):
 
     @property
     def active_runtime(self) -> str | None:
-        """``"onnx"`` or ``"torch"`` once the model is open, else None."""
+        """``"onnx"``, ``"torch"`` or ``"numpy"`` once the model is open, else None."""
+        from .numpy_st import NumpyEncoder
+
         if self._model is None:
             return None
+        if isinstance(self._model, NumpyEncoder):
+            return "numpy"
         return "torch" if isinstance(self._model, _TorchEncoder) else "onnx"
 
     def load(self) -> SentenceTransformerEmbedder:
@@ -150,6 +182,12 @@ class SentenceTransformerEmbedder(Embedder):
 
     def _open(self) -> _Encoder:
         path = self._model_dir()
+        if self.runtime == "numpy" or (self.runtime == "auto" and not _torch_available() and not _cached_onnx(self.model, path)):
+            # what the wheel ships, run in numpy: an install without torch (nothing to export with)
+            from .numpy_st import NumpyEncoder
+
+            log.debug("%s: runtime numpy (the bundled weights, no torch)", self.name)
+            return NumpyEncoder(path)
         if self.runtime == "torch":
             log.debug("%s: runtime torch (sentence-transformers), as asked", self.name)
             return _TorchEncoder(self._open_sentence_transformer(path))
@@ -200,7 +238,8 @@ class SentenceTransformerEmbedder(Embedder):
             from sentence_transformers import SentenceTransformer
         except ImportError as exc:
             raise BackendError(
-                f"the st embedder needs sentence-transformers and torch; {_INSTALL_HINT}"
+                "this st runtime needs sentence-transformers and torch; install them with: "
+                "pip install 'metamemory[st-export]' (the bundled model also runs without: runtime numpy)"
             ) from exc
         try:
             with _quiet_loading():
