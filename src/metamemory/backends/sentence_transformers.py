@@ -239,7 +239,7 @@ class SentenceTransformerEmbedder(Embedder):
         except ImportError as exc:
             raise BackendError(
                 "this st runtime needs sentence-transformers and torch; install them with: "
-                "pip install 'metamemory[st-export]' (the bundled model also runs without: runtime numpy)"
+                "pip install 'metamemory[st]' (the bundled model also runs without: runtime numpy)"
             ) from exc
         try:
             with _quiet_loading():

@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 from ..errors import MetamemoryError
 from ..memory_meta import POSTED_FORMAT
 from ..redact import scrub
+from ..tools.cogmap import answer_map
 from . import queries
 from .errors import (
     AskFailedError,
@@ -317,8 +318,6 @@ class MemoryService:
         # as `ask --json` writes it (numpy numbers become floats), read back as plain JSON values
         result = json.loads(json.dumps(answer.to_json(), default=float))
         if want_map:
-            from ..tools.cogmap import answer_map
-
             result["cognitive_map"] = png_data_url(answer_map(answer))
         return result
 
