@@ -262,7 +262,9 @@ def _ask(args: argparse.Namespace) -> int:
         )
         write_rerun(args, memory, answer.to_json())
     if args.map and answer.cognitive_map is not None:
-        answer.cognitive_map.save(args.map)
+        from ..tools.cogmap import answer_map
+
+        answer_map(answer).save(args.map)  # with the chosen candidate marked
     if args.json:
         print(json.dumps(answer.to_json(), indent=2, default=float))
         return 0 if answer.answered or answer.refused else 1
@@ -315,6 +317,8 @@ def format_answer(answer: Any) -> str:
         lines.append(f"route     {len(answer.route)} waypoints, {answer.route_length:.1f} m{origin}")
         if start is not None and start.note:
             lines.append(f"          {safe(start.note)}")
+    elif answer.route_reason:
+        lines.append(f"route     {answer.route_reason}")
     lines.append(
         f"trace     {totals.get('steps', 0)} steps, {totals.get('tool_calls', 0)} tool calls, "
         f"{totals.get('model_calls', 0)} model calls, {totals.get('prompt_tokens', 0) + totals.get('completion_tokens', 0)} "
