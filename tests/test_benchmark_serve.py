@@ -57,7 +57,7 @@ def test_quick_run_prints_every_row(quick_run):
     expected = int(ingest[9])  # count before + acknowledged
     distinct, stored = (int(n) for n in ingest[10].split(" of "))
     assert distinct == stored == expected, ingest  # read from the store after the server stopped
-    assert ingest[11] == "0 of 10", ingest  # a re-post stores nothing again
+    assert ingest[11] == f"0 of {min(10, posted)}", ingest  # a re-post (of up to 10 posted) stores nothing again
     for label in (
         "metamemory ask --server (warm server)",
         "reference: metamemory ask --memory (cold, local)",

@@ -307,7 +307,12 @@ def _target_at(s: str) -> Target | None:
         return Target(phrase.text, FIND, context=phrase.context) if phrase is not None else None
     # "grab a snack from a vending machine", "refill my bottle at a water dispenser": the thing the
     # need is met at (or with) is named
-    named = re.search(r"\b(?:from|at|using)\s+(?:a|an|the|some|one\s+of\s+the)\s+(?P<thing>.+)$", need, F)
+    named = re.search(
+        r"\b(?:(?:get|grab|buy|pick|fetch|collect|withdraw|borrow)\b.*?\bfrom|at|using)\s+"  # not "shelter from"
+        r"(?:a|an|the|some|one\s+of\s+the)\s+(?P<thing>.+)$",
+        need,
+        F,
+    )
     thing = noun_phrase(named.group("thing")) if named else None
     if thing is not None and (thing.head in PEOPLE or thing.head in TIME_WORDS):
         thing = None  # "somewhere to meet at the weekend"
