@@ -35,7 +35,7 @@ from ..trace import Trace
 from ..types import NOT_SEEN
 from .change import Standing, choose_standing
 from .grounding import Grounding
-from .relations import Place, Relation, angle_outside, relation_of, straight, walk
+from .relations import Place, Relation, angle_outside, relation_of, runners_up_of, straight, walk
 from .scoring import CORROBORATING_MATCH, Scored, not_seen_text, score, support_terms, supported, tier
 
 #: the radius (m) within which SRR looks for a nearer one than the best found: the nearest verified
@@ -163,17 +163,15 @@ class RulePlanner(Grounding):
     def locate(self, name: str) -> Place | None:
         """Where a named landmark is: the centre of its verified memories within
         :data:`PLACE_SPREAD` of the best one (a room is seen from many places; one memory may stand
-        in a corner), else its most similar memory."""
+        in a corner; a room only a sign names, from the views around it), else its most similar memory."""
         hits = self.ssr(name, k=8)
         if not hits:
             return None
         ranked = [s.candidate for s in score(hits, self.relevance(hits, [name]))]
         ranked = [c for c in ranked if names_unquoted(c.caption, name)] or ranked  # there, not its sign
         best = ranked[0]
-        if best.verified and not names_unquoted(best.caption, name):
-            # only its sign names it (a numbered room's captions say "a lab"): the views around the
-            # sign that the VLM places in it say where the room is
-            seen = {c.id for c in ranked}
+        if best.verified and not names_unquoted(best.caption, name):  # only its sign names it: the
+            seen = {c.id for c in ranked}  # views around the sign that the VLM places in it say where
             ranked += [c for c in self.srr(best.x, best.y, PLACE_SPREAD / 2, name) if c.id not in seen]
         group = [c for c in ranked if c.verified and math.dist(c.position, best.position) <= PLACE_SPREAD]
         group = group if best.verified and group else [best]
@@ -310,11 +308,7 @@ class RulePlanner(Grounding):
                 before=q.before, trace=self.trace,
             )
         relation = relation_of(q, origin, located)
-        # the localiser weighs the things the runners-up saw: the next best, and those where the
-        # robot stood best for the relation (it ranked by where the robot stood, not the things)
-        rivals = [s for s in ranked if s is not best and s.tier >= best.tier]
-        closest = sorted(rivals, key=lambda s: relation.value(s.candidate.position))[:MAX_RUNNERS_UP] if relation else []
-        runners_up = list(dict.fromkeys(s.candidate.id for s in [*rivals[:MAX_RUNNERS_UP], *closest]))
+        runners_up = runners_up_of(ranked, best, relation, MAX_RUNNERS_UP)
         return PlanResult(
             best.candidate.position,
             [best.candidate.id, *evidence],

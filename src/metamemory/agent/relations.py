@@ -13,6 +13,7 @@ from ..topomap import bearing_deg
 
 if TYPE_CHECKING:
     from ..language.parse import ParsedQuestion
+    from .scoring import Scored
 
 #: a thing outside a direction's cone counts this many metres farther per degree outside it
 DIRECTION_M_PER_DEGREE = 1.0
@@ -118,3 +119,12 @@ def straight(
         f["detour"] = d + math.dist(end, p) - math.dist(end, start)
         f["distance_to_path"] = f["detour"]
     return f
+
+
+def runners_up_of(ranked: list[Scored], best: Scored, relation: Relation | None, n: int) -> list[str]:
+    """The candidates whose things the localiser weighs against the best's: the ``n`` next best of
+    its tier, and the ``n`` where the robot stood best for the ``relation`` (the ranking went by
+    where the robot stood; the relation is about where the things are)."""
+    rivals = [s for s in ranked if s is not best and s.tier >= best.tier]
+    closest = sorted(rivals, key=lambda s: relation.value(s.candidate.position))[:n] if relation else []
+    return list(dict.fromkeys(s.candidate.id for s in [*rivals[:n], *closest]))
