@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from metamemory.agent.motion import asks_stop, stop_place
 from metamemory.backends.registry import resolve
+from metamemory.language.parse.when import stop_of
 from metamemory.memory import Memory
 from metamemory.types import MemoryRecord
 
@@ -49,13 +49,13 @@ def _yes(memory: Memory, question: str, **kw) -> bool:
 
 
 def test_which_questions_ask_about_stopping():
-    assert asks_stop("Did you stop in front of the building?")
-    assert asks_stop("Are you stopped in a loading zone right now?")
-    assert asks_stop("Did we come to a halt near the gate?")
-    assert not asks_stop("Did you see the back of a stop sign?")
-    assert not asks_stop("Did you pass a bus stop?")
-    assert stop_place("Did you stop in front of the building?") == "building"
-    assert stop_place("Did you stop?") is None
+    assert stop_of("Did you stop in front of the building?") is not None
+    assert stop_of("Are you stopped in a loading zone right now?") is not None
+    assert stop_of("Did we come to a halt near the gate?") is not None
+    assert stop_of("Did you see the back of a stop sign?") is None
+    assert stop_of("Did you pass a bus stop?") is None
+    assert stop_of("Did you stop in front of the building?").place == "building"
+    assert stop_of("Did you stop?").place is None
 
 
 def test_a_stop_is_read_from_the_poses_not_the_captions(memory):

@@ -142,6 +142,49 @@ def test_a_position_question_is_parsed_once_per_ask(hand_memory, monkeypatch) ->
     assert len(calls) == 1
 
 
+@pytest.mark.parametrize(
+    "question,kind",
+    [
+        ("When did I last see the vending machine?", "time"),
+        ("How long was I near the vending machine?", "duration"),
+        ("Did I see a vending machine?", "binary"),
+        ("Did you stop at the vending machine?", "binary"),
+    ],
+)
+def test_every_kind_of_question_is_parsed_once_per_ask(hand_memory, monkeypatch, question, kind) -> None:
+    from metamemory.language.parse import question as question_module
+
+    calls: list[str] = []
+    real = question_module._time_and_body
+
+    def counting(text: str):
+        calls.append(text)
+        return real(text)
+
+    monkeypatch.setattr(question_module, "_time_and_body", counting)  # every parse passes here
+    answer = _ask(hand_memory, question)
+    assert answer.kind == kind
+    assert calls == [question]
+
+
+def test_the_parse_holds_what_the_question_says_about_time() -> None:
+    time = parse_question("You started moving at 2026-12-15 09:00:00. When did I leave the Library this morning?").time
+    assert time.stated.started is not None and [p.words for p in time.phrases.phrases] == ["this morning"]
+    assert time.event is not None and time.event.thing == "Library" and time.boundary == "end"
+    since = parse_question("Since when have I been in the lounge?").time
+    assert since.since_when and since.perfect and since.boundary == "start"
+    assert parse_question("Did you stop in front of the red door?").time.stop.place == "red door"
+    assert parse_question("Are you in the Gym?").time.present
+    first = parse_question("When was the first time I saw the bench?")
+    assert first.time.order == "first" and first.target == "bench"
+    # a position question is narrowed by its asking sentence only, and reads without the phrase
+    where = parse_question("Where was the red toolbox this morning?")
+    assert where.time.phrases.windowed and where.target == "red toolbox"
+    context = parse_question("I have a meeting at 3 pm. Where is the printer?")
+    assert not context.time.phrases.windowed
+    assert json.dumps(where.to_json())  # the trace writes it
+
+
 def test_cli_ask_exits_0_on_not_seen(tmp_path, capsys) -> None:
     from recording_fixtures import write_corridor_captions
 

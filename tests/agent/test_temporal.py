@@ -382,3 +382,13 @@ def test_a_short_window_is_read_whole_before_a_no(memory, monkeypatch):
     assert "read the window's 20 memories whole" in json.dumps(short.trace.to_json())
     whole = memory.ask("Did I see a vending machine?")  # all 40: not read whole
     assert whole.value.value is False
+
+
+@pytest.mark.parametrize(
+    "question",
+    ["When was the first time I saw the red toolbox?", "When did I see the red toolbox for the first time?"],
+)
+def test_the_first_time_is_read_once_with_the_other_time_phrases(memory, question):
+    # the order phrase is cut out with the window phrases; the order it gave stays the question's
+    _, data = _ask(memory, question)
+    assert data["answer"]["unix"] == pytest.approx(_t(5))

@@ -7,7 +7,7 @@ from datetime import UTC, datetime, timedelta, timezone
 import pytest
 
 from metamemory.errors import MetamemoryError
-from metamemory.language.timeref import fit_zone, iso, parse_now, stated_times, time_reference
+from metamemory.language.timeref import fit_zone, iso, parse_now, read_times, stated_times, time_reference
 
 NOW = datetime(2026, 12, 15, 17, 0, tzinfo=UTC)
 PARIS_WINTER = timezone(timedelta(hours=1))
@@ -145,3 +145,16 @@ def test_a_naive_stated_clock_is_read_in_the_offset_of_the_memory():
     # "the current time" 20 s after the last memory: still the whole hour, not the quarter hour
     # (-04:45) that happens to put it inside
     assert fit_zone(wall, (truth - 1300.0, truth - 20.0)) == timezone(timedelta(hours=-5))
+
+
+def test_phrases_are_read_without_a_clock_and_placed_with_one():
+    read = read_times("Where was the bin between 10 and 11 am yesterday?")
+    assert [p.rule for p in read.phrases] == ["day_part", "between"] and read.windowed
+    assert read.text == "Where was the bin?"
+    assert read.resolve(NOW) == time_reference("Where was the bin between 10 and 11 am yesterday?", NOW)
+    assert not read_times("Is the bin here right now?").windowed  # the present is no window
+
+
+def test_an_impossible_date_is_no_time_phrase():
+    ref = time_reference("Where was the bin on 2026-13-45?", NOW)
+    assert ref.window is None and "2026-13-45" in ref.text

@@ -17,9 +17,9 @@ from datetime import datetime
 from typing import TYPE_CHECKING, Any
 
 from ..errors import MetamemoryError
-from ..language.parse import ParsedQuestion, parse_question, question_kind
-from ..language.parse.kind import BINARY, POSITION, TEXT, question_sentence
-from ..language.timeref import mentions_time, parse_now
+from ..language.parse import ParsedQuestion, parse_question
+from ..language.parse.kind import POSITION
+from ..language.timeref import parse_now
 from ..replies import MAX_MODEL_CALLS
 from ..tools.context import ToolContext
 from ..tools.mi import mi_tool
@@ -96,29 +96,28 @@ def answer_question(
         raise MetamemoryError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
     if planner == "llm" and llm is None:
         raise MetamemoryError("--planner llm needs an LLM: pass --llm (e.g. openai:gpt-4o)")
-    kind = question_kind(question)
-    early = parse_question(question) if kind in (BINARY, TEXT) else None  # its relation may ask where
-    kind = early.kind if early is not None else kind
     if now is not None:
         parse_now(now)  # a bad value fails before any work
-    asked = question
+    # the one parse of the question: every step below reads it, none reads the text again
+    question_parse = parse_question(question)
+    kind = question_parse.kind
     if kind == POSITION:
-        time_window, asked = _position_window(memory, question, now, time_window)
+        time_window = _position_window(memory, question_parse, now, time_window)
     ctx = ToolContext(
         memory, vlm=vlm, llm=llm, use_images=use_images, time_window=time_window, map_reader=map_reader
     )
     vlm_before = vlm.usage.snapshot() if vlm is not None else None
     if kind != POSITION and (llm is None or planner == "rules"):
-        return _answer_kind(ctx, question, kind, now, vlm, vlm_before, tools)
+        return _answer_kind(ctx, question_parse, kind, now, vlm, vlm_before, tools)
     if kind != POSITION:
-        return _agent_kind(ctx, question, kind, now, llm, vlm, vlm_before, tools, at, max_steps, max_model_calls)
+        return _agent_kind(
+            ctx, question_parse, kind, now, llm, vlm, vlm_before, tools, at, max_steps, max_model_calls
+        )
     landmarks: dict[str, tuple[float, float]] | None = None
     runner_ids: list[str] = []
     relation = None
     standing = None
     parsed = None
-    # the one parse of the question: every step below reads it
-    question_parse = early if early is not None and asked == question else parse_question(asked)
     if llm is not None and planner != "rules":
         result = _run_agent(
             ctx, question, llm, vlm, tools, at, now, max_steps, max_model_calls,
@@ -214,11 +213,11 @@ def _run_agent(
     from .loop import run_agent
 
     makers = {"ssr": ssr_tool, "srr": srr_tool, "mi": mi_tool}
-    parsed = answer.pop("parsed", None)
+    parsed: ParsedQuestion = answer.pop("parsed")
     parts = (
         f"The asker is at ({at[0]:.2f}, {at[1]:.2f})." if at is not None else "",
-        _time_context(ctx, question, now),
-        parsed.summary() if parsed is not None else "",
+        _time_context(ctx, parsed, now),
+        parsed.summary(),
     )
     return run_agent(
         question,
@@ -234,7 +233,7 @@ def _run_agent(
 
 def _agent_kind(
     ctx: ToolContext,
-    question: str,
+    question: ParsedQuestion,
     kind: str,
     now: datetime | float | str | None,
     llm: LLM,
@@ -247,14 +246,14 @@ def _agent_kind(
 ) -> Answer:
     """A time, duration, yes/no or free-text question answered by the LLM agent: its
     ``final_answer`` of that kind, times checked against the memory's span and ``now``."""
-    clock = resolve_clock(ctx.memory, question, now)
+    clock = resolve_clock(ctx.memory, question.time.stated, now)
     result = _run_agent(
-        ctx, question, llm, vlm, tools, at, now, max_steps, max_model_calls,
-        kind=kind, validate_value=lambda _kind, v: _check_times(ctx, v, clock),
+        ctx, question.text, llm, vlm, tools, at, now, max_steps, max_model_calls,
+        kind=kind, validate_value=lambda _kind, v: _check_times(ctx, v, clock), parsed=question,
     )
     value = None if result.value is None else kind_value(result.value, clock)
     return _valued_answer(
-        ctx, question, kind, value, result.evidence_ids, result.reasoning, result.reason, result.trace, vlm, vlm_before
+        ctx, question.text, kind, value, result.evidence_ids, result.reasoning, result.reason, result.trace, vlm, vlm_before
     )
 
 
@@ -293,14 +292,14 @@ def _check_times(ctx: ToolContext, value: FinalValue, clock: Clock) -> str | Non
     return None
 
 
-def _time_context(ctx: ToolContext, question: str, now: Any) -> str:
+def _time_context(ctx: ToolContext, question: ParsedQuestion, now: Any) -> str:
     """What the agent needs to use the tools' time bounds: the memory's span and the asker's now."""
     from ..language.timeref import iso
 
     span = memory_span(ctx.memory)
     if span is None:
         return ""
-    clock = resolve_clock(ctx.memory, question, now)
+    clock = resolve_clock(ctx.memory, question.time.stated, now)
     return (
         f"The memory spans {iso(span[0], clock.zone)} to {iso(span[1], clock.zone)}; "
         f"now is {iso(clock.unix, clock.zone)}."
@@ -321,24 +320,21 @@ def _records(ctx: ToolContext, memory: MemoryDir, ids: list[str]) -> list[Memory
 
 
 def _position_window(
-    memory: MemoryDir, question: str, now: datetime | float | str | None, window: tuple[float, float] | None
-) -> tuple[tuple[float, float] | None, str]:
-    """(the retrieval window, the question for the planner) of a position question: time phrases
-    of its asking sentence ("Where was the toolbox this morning?") narrow ``window`` and are cut
-    out; phrases in context sentences ("I have a meeting at 3 pm.") do not, nor does a window
-    with no time left in it (a future time)."""
-    sentence = question_sentence(question)[1]
-    if not mentions_time(sentence):
-        return window, question
-    narrowed, cleaned = question_window(sentence, resolve_clock(memory, question, now), window)
-    if narrowed[0] > narrowed[1]:
-        return window, question
-    return narrowed, question.replace(sentence, cleaned) if sentence in question else question
+    memory: MemoryDir, question: ParsedQuestion, now: datetime | float | str | None, window: tuple[float, float] | None
+) -> tuple[float, float] | None:
+    """The retrieval window of a position question: the time phrases of its asking sentence
+    ("Where was the toolbox this morning?", cut out of what the parser read) narrow ``window``;
+    phrases in context sentences ("I have a meeting at 3 pm.") do not, nor does a window with no
+    time left in it (a future time)."""
+    if not question.time.phrases.windowed:
+        return window
+    narrowed = question_window(question.time, resolve_clock(memory, question.time.stated, now), window)
+    return window if narrowed[0] > narrowed[1] else narrowed
 
 
 def _answer_kind(
     ctx: ToolContext,
-    question: str,
+    question: ParsedQuestion,
     kind: str,
     now: datetime | float | str | None,
     vlm: VLM | None,
@@ -346,12 +342,13 @@ def _answer_kind(
     tools: tuple[str, ...],
 ) -> Answer:
     """A time, duration, binary (or, without an LLM, text) question, answered by :mod:`.temporal`."""
-    trace = Trace(question)
-    clock = resolve_clock(ctx.memory, question, now)
+    trace = Trace(question.text)
+    clock = resolve_clock(ctx.memory, question.time.stated, now)
     result = answer_kind(RulePlanner(ctx, trace, tools=tools), question, kind, clock)
     trace.finish("answered" if result.value is not None else "failed", result.reason)
     return _valued_answer(
-        ctx, question, kind, result.value, result.evidence_ids, result.reasoning, result.reason, trace, vlm, vlm_before
+        ctx, question.text, kind, result.value, result.evidence_ids, result.reasoning, result.reason, trace, vlm,
+        vlm_before,
     )
 
 

@@ -14,7 +14,6 @@ of a corroborated sighting of the place in the window; without one any stop does
 from __future__ import annotations
 
 import math
-import re
 from typing import TYPE_CHECKING
 
 from ..types import BinaryValue, recording_of
@@ -30,36 +29,6 @@ STOP_SPEED = 0.25
 MIN_STOP_S = 2.5
 #: a stop "at X" lies this close (m) to where X was seen from
 STOP_NEAR_M = 15.0
-
-_SUBJECT = r"(?:i|you|we|the\s+robot)"
-_STOP_VERB = (
-    r"(?:stop(?:ped|ping)?|paus(?:e|ed|ing)|halt(?:ed|ing)?|wait(?:ed|ing)?|(?:stand|stood|standing)\s+still|"
-    r"(?:come|came|coming)\s+to\s+a\s+(?:stop|halt))"
-)
-_ASKS_STOP = re.compile(
-    rf"\b(?:did|do|does|have|has|had|were|was|are|am|is)\s+{_SUBJECT}\s+(?:ever\s+|just\s+|already\s+|been\s+)?"
-    rf"{_STOP_VERB}\b",
-    re.IGNORECASE,
-)
-_PLACE = re.compile(
-    rf"{_STOP_VERB}\s+(?:right\s+|anywhere\s+)?(?:in\s+front\s+of|at|near|by|next\s+to|beside|outside|inside|in|on)"
-    r"\s+(?P<place>[^?.!,;]+)",
-    re.IGNORECASE,
-)
-
-
-def asks_stop(sentence: str) -> bool:
-    """Whether ``sentence`` asks if the robot stopped (or is stopped)."""
-    return bool(_ASKS_STOP.search(sentence))
-
-
-def stop_place(sentence: str) -> str | None:
-    """Where the stop is asked about ("the building" in "did you stop in front of the building"), if anywhere."""
-    m = _PLACE.search(sentence)
-    if m is None:
-        return None
-    place = re.sub(r"^(?:the|a|an|this|that)\s+", "", m.group("place").strip(), flags=re.IGNORECASE)
-    return place or None
 
 
 def stops(
@@ -99,17 +68,17 @@ def _close(run: list[tuple[float, float, float, str, str]], out: list) -> None:
 
 def answer_stop(
     planner: RulePlanner,
-    sentence: str,
+    place: str | None,
     window: tuple[float, float],
     here: tuple[float, float] | None,
     clock: Clock,
 ) -> KindResult:
-    """Whether the robot stopped in ``window`` (near the place ``sentence`` names, if any)."""
+    """Whether the robot stopped in ``window`` (near ``place``, the one the question names, if any:
+    ``Question.time.stop``)."""
     from .temporal import KindResult, _corroborated, _span, sightings
 
     found = stops(planner, window, here, clock.unix)
     where = _span(window, clock)
-    place = stop_place(sentence)
     if not found:
         return KindResult(BinaryValue(False), [], f"the poses show no stop (slower than {STOP_SPEED} m/s) in {where}")
     if place is None:

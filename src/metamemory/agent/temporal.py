@@ -26,21 +26,20 @@ segments sparser: :func:`max_gap_s`).
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, tzinfo
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..language.chunk import noun_phrase
-from ..language.parse import ParsedQuestion, parse_question, position_form
-from ..language.parse.kind import BINARY, DURATION, TEXT, TIME, question_sentence
+from ..language.parse import ParsedQuestion, Question
+from ..language.parse.kind import BINARY, DURATION, TEXT, TIME
 from ..language.parse.target import event_object
-from ..language.timeref import fit_zone, iso, parse_now, stated_times, time_reference
+from ..language.parse.when import TimeAsk
+from ..language.timeref import Stated, fit_zone, iso, parse_now
 from ..tools.results import Candidate
 from ..types import NOT_SEEN, BinaryValue, DurationValue, MemoryRecord, TimeValue
-from .motion import answer_stop, asks_stop
+from .motion import answer_stop
 from .planner import MAX_ALTERNATIVES, RulePlanner
 from .scoring import score
 
@@ -65,24 +64,6 @@ LOOK_AGAIN_RADIUS_M = 10.0
 #: sighting in it (one check each: a caption match, or a VLM call)
 READ_WHOLE_MAX = 30
 NEEDS_LLM = "a free-text answer needs an LLM: pass --llm"
-
-_LEAVE = (
-    r"leave|left|exit(?:ed)?|get\s+off(?:\s+of)?|got\s+off(?:\s+of)?|(?:go|went|come|came|get|got|step(?:ped)?)\s+out"
-    r"(?:\s+of)?|depart(?:ed)?(?:\s+from)?"
-)
-_ENTER = (
-    r"enter(?:ed)?|arrive(?:d)?\s+(?:at|in)|reach(?:ed)?|(?:get|got)\s+(?:to|into|in|on(?:to)?)|"
-    r"(?:go|went|come|came|step(?:ped)?|walk(?:ed)?|drive|drove)\s+in(?:to)?"
-)
-_EVENT = re.compile(
-    rf"\bwhere\s+(?:did|do|does|have|has|had)\s+(?:i|you|we)\s+(?:first\s+|last\s+|just\s+|finally\s+)?"
-    rf"(?:(?P<leave>{_LEAVE})|(?P<enter>{_ENTER}))\s+(?P<object>[^?.!]+)",
-    re.IGNORECASE,
-)
-_SINCE_WHEN = re.compile(r"\bsince\s+when\b", re.IGNORECASE)
-_PERFECT = re.compile(r"\bhave\s+(?:i|you|we)\s+been\b", re.IGNORECASE)
-_PRESENT_SELF = re.compile(r"^\s*(?:are\s+(?:you|we)|am\s+i)\b", re.IGNORECASE)
-
 
 @dataclass(frozen=True)
 class Clock:
@@ -131,11 +112,11 @@ def stored_between(memory: MemoryView, window: tuple[float, float]) -> tuple[lis
     return [str(i) for i in ids[lo:hi]], xyz[lo:hi], times[lo:hi]
 
 
-def resolve_clock(memory: MemoryView, question: str, now: datetime | float | str | None = None) -> Clock:
-    """``now``: the one given (``--now``), else the current time the question states, else the end
-    of the memory's last segment. Clock times stated without a zone are read in the UTC offset
-    that puts them inside the memory (:func:`.timeref.fit_zone`)."""
-    stated = stated_times(question)
+def resolve_clock(memory: MemoryView, stated: Stated, now: datetime | float | str | None = None) -> Clock:
+    """``now``: the one given (``--now``), else the current time the question states (``stated``,
+    from its parse: ``Question.time.stated``), else the end of the memory's last segment. Clock
+    times stated without a zone are read in the UTC offset that puts them inside the memory
+    (:func:`.timeref.fit_zone`)."""
     anchor = stated.current or stated.started
     span = memory_span(memory) if now is None or anchor is not None else None
     zone = fit_zone(anchor, span, at_end=stated.current is not None) if anchor is not None else UTC
@@ -154,20 +135,19 @@ def resolve_clock(memory: MemoryView, question: str, now: datetime | float | str
 
 
 def question_window(
-    question: str, clock: Clock, extra: tuple[float, float] | None = None
-) -> tuple[tuple[float, float], str]:
-    """(the window a question's answer must lie in, the question without its time phrases):
-    its phrases' window, never after now nor before a stated start, inside ``extra`` if given."""
-    ref = time_reference(stated_times(question).text, clock.now)
-    lo, hi = ref.window or (-math.inf, math.inf)
+    time: TimeAsk, clock: Clock, extra: tuple[float, float] | None = None
+) -> tuple[float, float]:
+    """The window a question's answer must lie in: its time phrases' (``time``, from its parse)
+    placed on ``clock``, never after now nor before a stated start, inside ``extra`` if given."""
+    lo, hi = time.phrases.resolve(clock.now).window or (-math.inf, math.inf)
     hi = min(hi, clock.unix)
     if clock.started is not None:
         lo = max(lo, clock.started)
-    if ref.present or _PRESENT_SELF.match(ref.text):
+    if time.present:
         lo = max(lo, clock.unix - PRESENT_S)
     if extra is not None:
         lo, hi = max(lo, extra[0]), min(hi, extra[1])
-    return (lo, hi), ref.text
+    return lo, hi
 
 
 @dataclass
@@ -181,25 +161,23 @@ class KindResult:
     reason: str = ""
 
 
-def answer_kind(planner: RulePlanner, question: str, kind: str, clock: Clock) -> KindResult:
+def answer_kind(planner: RulePlanner, question: Question, kind: str, clock: Clock) -> KindResult:
     """Answer a time, duration or binary question from verified sightings (see the module docs);
-    ``planner.ctx.time_window``, if set, bounds the window too."""
+    ``planner.ctx.time_window``, if set, bounds the window too. ``question`` is the ask's one parse:
+    its target read from the question in "where ..." form, its time features (:class:`.when.TimeAsk`)."""
     if kind == TEXT:
         return KindResult(None, reason=NEEDS_LLM)
     ctx = planner.ctx
     outer = ctx.time_window
-    window, text = question_window(question, clock, outer)
+    window = question_window(question.time, clock, outer)
+    time = question.time
     try:
         if window[0] > window[1]:
             return KindResult(None, reason=f"no time is left to look in: {_span(window, clock)}")
-        asked = position_form(text)
-        parsed = planner._correct(parse_question(asked))
-        planner.trace.note("note", f"{kind} question asked as {asked!r}; window {_span(window, clock)}")
-        event = _EVENT.search(asked)
-        if event is not None:
-            named = noun_phrase(event.group("object"))
-            target = named.text if named is not None else event.group("object").strip()
-            target = event_object("in " + target) or target  # "the first building" -> "building"
+        parsed = planner._correct(question)
+        planner.trace.note("note", f"{kind} question read as {question.target!r}; window {_span(window, clock)}")
+        if time.event is not None:  # the parse's target is the event's thing
+            target = time.event.thing
             queries = [target]
         else:
             target = parsed.target or parsed.text
@@ -209,23 +187,14 @@ def answer_kind(planner: RulePlanner, question: str, kind: str, clock: Clock) ->
             place = event_object(target)  # "cross the brick street": where it happened is what was seen
             if place is not None:
                 target, queries = place, list(dict.fromkeys([place, *queries]))
-        order = time_reference(text, clock.now).order
         if kind == TIME:
-            boundary = (
-                "end"
-                if event and event.group("leave")
-                else "start"
-                if event or _SINCE_WHEN.search(text)
-                else None
-            )
-            return _when(planner, queries, target, window, order or "last", boundary, clock)
+            return _when(planner, queries, target, window, time.order or "last", time.boundary, clock)
         if kind == DURATION:
-            order = order or ("last" if _PERFECT.search(text) else None)
+            order = time.order or ("last" if time.perfect else None)
             return _how_long(planner, queries, target, window, order, clock)
         if kind == BINARY:
-            sentence = question_sentence(text)[1]
-            if asks_stop(sentence):  # the robot's own motion: its poses answer, not its captions
-                return answer_stop(planner, sentence, window, parsed.at, clock)
+            if time.stop is not None:  # the robot's own motion: its poses answer, not its captions
+                return answer_stop(planner, time.stop.place, window, parsed.at, clock)
             return _whether(planner, parsed, queries, target, window, clock)
         raise ValueError(f"not a kind answered here: {kind!r}")
     finally:

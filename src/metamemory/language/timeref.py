@@ -17,6 +17,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from datetime import UTC, date, datetime, time, timedelta, timezone, tzinfo
+from typing import Any
 
 from ..clock import parse_time
 from ..errors import MetamemoryError
@@ -224,140 +225,194 @@ _LAST = re.compile(r"\b(?:last|latest|most\s+recent(?:ly)?|lately)\b", F)
 _FIRST = re.compile(r"\b(?:first(?!\s+aid)|earliest|initially)\b", F)
 
 
-def time_reference(text: str, now: datetime) -> TimeRef:
-    """The window and order a question's time phrases give, relative to ``now`` (zone-aware):
+@dataclass(frozen=True)
+class TimePhrase:
+    """One time phrase a question holds, read without a clock: which rule read it (``rule``), its
+    words (``words``) and the parts the rule names (``parts``: hours, minutes, units ...)."""
+
+    rule: str
+    words: str
+    parts: tuple[tuple[str, str | None], ...]
+
+    def part(self, name: str) -> str | None:
+        return dict(self.parts).get(name)
+
+
+@dataclass(frozen=True)
+class TimePhrases:
+    """A text's time phrases, read once (:func:`read_times`); :meth:`resolve` turns them into a
+    window for a given now. ``text`` is the text without them; ``order`` and ``present`` need no
+    clock."""
+
+    phrases: tuple[TimePhrase, ...] = ()
+    text: str = ""
+    order: str | None = None
+    present: bool = False
+
+    @property
+    def windowed(self) -> bool:
+        """Whether a phrase limits the window (the present and an order do not)."""
+        return any(p.rule not in ("present", "order") for p in self.phrases)
+
+    def resolve(self, now: datetime) -> TimeRef:
+        """The window these phrases give relative to ``now`` (zone-aware; naive is UTC)."""
+        if now.tzinfo is None:
+            now = now.replace(tzinfo=UTC)
+        win = _Window()
+        named: list[date] = []
+        for p in self.phrases:
+            _RESOLVERS.get(p.rule, _no_window)(p, now, win, named)
+        return TimeRef(win.get(), self.order, tuple(p.words for p in self.phrases), self.text, self.present)
+
+
+def _no_window(p: TimePhrase, now: datetime, win: _Window, named: list[date]) -> None:
+    return None
+
+
+def _on_date(p: TimePhrase, now: datetime, win: _Window, named: list[date]) -> None:
+    written = p.part("t") or ""
+    stamp = datetime.fromisoformat(written.replace(" ", "T", 1))
+    stamp = stamp if stamp.tzinfo is not None else stamp.replace(tzinfo=now.tzinfo)
+    if len(written) <= 10:  # a whole day
+        win.limit(stamp.timestamp(), (stamp + timedelta(days=1)).timestamp())
+    else:
+        win.limit(stamp.timestamp() - AT_S, stamp.timestamp() + AT_S)
+
+
+def _last_span(p: TimePhrase, now: datetime, win: _Window, named: list[date]) -> None:
+    seconds = _seconds(p.part("n") or "1", p.part("unit") or "")
+    if seconds is not None:
+        win.limit(now.timestamp() - seconds, now.timestamp())
+
+
+def _ago(p: TimePhrase, now: datetime, win: _Window, named: list[date]) -> None:
+    seconds = _seconds(p.part("n") or "", p.part("unit") or "")
+    if seconds is not None:
+        t, tol = now.timestamp() - seconds, max(60.0, 0.25 * seconds)
+        win.limit(t - tol, t + tol)
+
+
+def _day_part(p: TimePhrase, now: datetime, win: _Window, named: list[date]) -> None:
+    word, part = (p.part("day") or "").lower(), (p.part("part") or "").lower()
+    if p.part("today"):
+        win.limit(_midnight(now.date(), now).timestamp(), now.timestamp())
+        named.append(now.date())
+    elif word == "tonight" or (word and part):
+        day = now.date() - timedelta(days=1) if word in ("yesterday", "last") else now.date()
+        h0, h1 = DAY_PARTS[part or "night"]
+        start = _midnight(day, now)
+        win.limit((start + timedelta(hours=h0)).timestamp(), (start + timedelta(hours=h1)).timestamp())
+        named.append(day)
+    elif word == "yesterday":
+        day = now.date() - timedelta(days=1)
+        win.limit(_midnight(day, now).timestamp(), (_midnight(day, now) + timedelta(days=1)).timestamp())
+        named.append(day)
+
+
+def _between(p: TimePhrase, now: datetime, win: _Window, named: list[date]) -> None:
+    c1 = _clock(p.part("h") or "", p.part("m"), p.part("ap") or p.part("ap2"))
+    c2 = _clock(p.part("h2") or "", p.part("m2"), p.part("ap2"))
+    if c1 is None or c2 is None:
+        return
+    a = _at(now, named[0] if named else None, c1)
+    b = datetime.combine(a.date(), c2, now.tzinfo)
+    win.limit(a.timestamp(), (b if b >= a else b + timedelta(days=1)).timestamp())
+
+
+def _rel_clock(p: TimePhrase, now: datetime, win: _Window, named: list[date]) -> None:
+    marker = (p.part("ap") or "").lower()
+    c = _clock(p.part("h") or "", p.part("m"), None if marker.startswith("o") else marker)
+    if c is None:
+        return
+    t = _at(now, named[0] if named else None, c).timestamp()
+    rel = (p.part("rel") or "").lower()
+    if rel in ("before", "until", "till", "by"):
+        win.limit(hi=t)
+    elif rel in ("after", "since"):
+        win.limit(lo=t)
+    else:
+        tol = AT_S if rel == "at" else APPROX_S
+        win.limit(t - tol, t + tol)
+
+
+_RESOLVERS = {
+    "date": _on_date, "last_span": _last_span, "ago": _ago, "day_part": _day_part,
+    "between": _between, "rel_clock": _rel_clock,
+}  # fmt: skip
+
+
+def _is_date(written: str) -> bool:
+    """Whether ``written`` is a real date (and time): "2026-13-45" is none."""
+    try:
+        datetime.fromisoformat(written.replace(" ", "T", 1))
+    except ValueError:
+        return False
+    return True
+
+
+def _is_clock(h: str | None, m: str | None, ap: str | None) -> bool:
+    return h is not None and _clock(h, m, ap) is not None
+
+
+#: each rule, in the order it reads, and whether a match of it is a time phrase (no clock needed)
+_READERS: tuple[tuple[str, re.Pattern[str], Any], ...] = (
+    ("date", _DATE, lambda g: _is_date(g["t"])),
+    ("last_span", _LAST_SPAN, lambda g: _seconds(g["n"] or "1", g["unit"]) is not None),
+    ("ago", _AGO, lambda g: _seconds(g["n"], g["unit"]) is not None),
+    # a bare "this" / "last" is no time phrase
+    ("day_part", _DAY_PART, lambda g: bool(g["today"] or (g["day"] or "").lower() == "tonight"
+                                          or (g["day"] and g["part"]) or (g["day"] or "").lower() == "yesterday")),
+    ("between", _BETWEEN, lambda g: bool(g["m"] or g["ap"] or g["m2"] or g["ap2"])
+        and _is_clock(g["h"], g["m"], g["ap"] or g["ap2"]) and _is_clock(g["h2"], g["m2"], g["ap2"])),
+    # "at 10" alone is not a clock time
+    ("rel_clock", _REL_CLOCK, lambda g: bool(g["m"] or g["ap"]) and _is_clock(
+        g["h"], g["m"], None if (g["ap"] or "").lower().startswith("o") else g["ap"])),
+    ("present", _PRESENT, lambda g: True),
+    ("order", _ORDER_TIME, lambda g: True),
+)  # fmt: skip
+
+
+def read_times(text: str) -> TimePhrases:
+    """The time phrases of ``text``, read without a clock (:meth:`TimePhrases.resolve` places them):
 
     - dates: "on 2026-12-15", "at 2026-12-15 10:30";
     - spans back from now: "in the last 10 minutes", "in the past hour", "within the last two
       hours"; "5 minutes ago" (within a quarter of the span, at least a minute, of that instant);
     - parts of days: "this morning", "yesterday afternoon", "last night", "tonight", "today",
       "earlier today", "yesterday";
-    - clock times, on the day named, else at their latest occurrence not after ``now``: "at 10:00",
+    - clock times, on the day named, else at their latest occurrence not after now: "at 10:00",
       "at 3 pm" (15 minutes either side), "around 15:30" (30 minutes), "before 3 pm", "after 10 am",
       "since 9:30", "until 11:00", "between 10 and 11 am". A bare number ("at 10") is no clock time;
     - the present: "right now", "currently", "now";
     - order: "the first time", "first", "earliest" -> first; "the last time", "last", "latest",
       "most recently" -> last.
     """
-    if now.tzinfo is None:
-        now = now.replace(tzinfo=UTC)
-    win = _Window()
-    phrases: list[str] = []
-    state = {"s": text, "present": False, "order": None}
-
-    def apply(rule: re.Pattern[str], use) -> None:
-        """Call ``use`` on each match; the matches it accepts (returns True) are cut out."""
-        s = state["s"]
+    found: list[TimePhrase] = []
+    order: str | None = None
+    for name, rule, accepts in _READERS:
         cut: list[tuple[int, int]] = []
-        for m in rule.finditer(s):
-            if use(m):
-                phrases.append(re.sub(r"\s+", " ", m.group(0).strip()))
-                cut.append(m.span())
+        for m in rule.finditer(text):
+            groups = m.groupdict()
+            if not accepts(groups):
+                continue
+            found.append(TimePhrase(name, re.sub(r"\s+", " ", m.group(0).strip()), tuple(groups.items())))
+            cut.append(m.span())
+            if name == "order":
+                order = groups["o"].lower()
         for a, b in reversed(cut):
-            s = s[:a] + " " + s[b:]
-        state["s"] = s
-
-    def on_date(m: re.Match[str]) -> bool:
-        stamp = datetime.fromisoformat(m.group("t").replace(" ", "T", 1))
-        stamp = stamp if stamp.tzinfo is not None else stamp.replace(tzinfo=now.tzinfo)
-        if len(m.group("t")) <= 10:  # a whole day
-            win.limit(stamp.timestamp(), (stamp + timedelta(days=1)).timestamp())
-        else:
-            win.limit(stamp.timestamp() - AT_S, stamp.timestamp() + AT_S)
-        return True
-
-    def last_span(m: re.Match[str]) -> bool:
-        seconds = _seconds(m.group("n") or "1", m.group("unit"))
-        if seconds is None:
-            return False
-        win.limit(now.timestamp() - seconds, now.timestamp())
-        return True
-
-    def ago(m: re.Match[str]) -> bool:
-        seconds = _seconds(m.group("n"), m.group("unit"))
-        if seconds is None:
-            return False
-        t, tol = now.timestamp() - seconds, max(60.0, 0.25 * seconds)
-        win.limit(t - tol, t + tol)
-        return True
-
-    named: list[date] = []
-
-    def day_part(m: re.Match[str]) -> bool:
-        word, part = (m.group("day") or "").lower(), (m.group("part") or "").lower()
-        if m.group("today"):
-            win.limit(_midnight(now.date(), now).timestamp(), now.timestamp())
-            named.append(now.date())
-        elif word == "tonight" or (word and part):
-            day = now.date() - timedelta(days=1) if word in ("yesterday", "last") else now.date()
-            h0, h1 = DAY_PARTS[part or "night"]
-            start = _midnight(day, now)
-            win.limit((start + timedelta(hours=h0)).timestamp(), (start + timedelta(hours=h1)).timestamp())
-            named.append(day)
-        elif word == "yesterday":
-            day = now.date() - timedelta(days=1)
-            win.limit(_midnight(day, now).timestamp(), (_midnight(day, now) + timedelta(days=1)).timestamp())
-            named.append(day)
-        else:  # a bare "this" / "last": not a time phrase
-            return False
-        return True
-
-    def between(m: re.Match[str]) -> bool:
-        c1 = _clock(m.group("h"), m.group("m"), m.group("ap") or m.group("ap2"))
-        c2 = _clock(m.group("h2"), m.group("m2"), m.group("ap2"))
-        if c1 is None or c2 is None or not (m.group("m") or m.group("ap") or m.group("m2") or m.group("ap2")):
-            return False
-        a = _at(now, named[0] if named else None, c1)
-        b = datetime.combine(a.date(), c2, now.tzinfo)
-        win.limit(a.timestamp(), (b if b >= a else b + timedelta(days=1)).timestamp())
-        return True
-
-    def rel_clock(m: re.Match[str]) -> bool:
-        marker = (m.group("ap") or "").lower()
-        if not (m.group("m") or marker):
-            return False  # "at 10" alone is not a clock time
-        c = _clock(m.group("h"), m.group("m"), None if marker.startswith("o") else marker)
-        if c is None:
-            return False
-        t = _at(now, named[0] if named else None, c).timestamp()
-        rel = m.group("rel").lower()
-        if rel in ("before", "until", "till", "by"):
-            win.limit(hi=t)
-        elif rel in ("after", "since"):
-            win.limit(lo=t)
-        else:
-            tol = AT_S if rel == "at" else APPROX_S
-            win.limit(t - tol, t + tol)
-        return True
-
-    def present(m: re.Match[str]) -> bool:
-        state["present"] = True
-        return True
-
-    def order_time(m: re.Match[str]) -> bool:
-        state["order"] = m.group("o").lower()
-        return True
-
-    for rule, use in (
-        (_DATE, on_date),
-        (_LAST_SPAN, last_span),
-        (_AGO, ago),
-        (_DAY_PART, day_part),
-        (_BETWEEN, between),
-        (_REL_CLOCK, rel_clock),
-        (_PRESENT, present),
-        (_ORDER_TIME, order_time),
-    ):
-        apply(rule, use)
-    s = state["s"]
-    order = state["order"]
+            text = text[:a] + " " + text[b:]
     if order is None:
-        order = "last" if _LAST.search(s) else "first" if _FIRST.search(s) else None
-    clean = re.sub(r"\s+([?.!,;])", r"\1", re.sub(r"[ \t]+", " ", s)).strip()
-    return TimeRef(win.get(), order, tuple(phrases), clean, bool(state["present"]))
+        order = "last" if _LAST.search(text) else "first" if _FIRST.search(text) else None
+    clean = re.sub(r"\s+([?.!,;])", r"\1", re.sub(r"[ \t]+", " ", text)).strip()
+    return TimePhrases(tuple(found), clean, order, any(p.rule == "present" for p in found))
+
+
+def time_reference(text: str, now: datetime) -> TimeRef:
+    """The window and order the time phrases of ``text`` give relative to ``now`` (zone-aware):
+    :func:`read_times`, then :meth:`TimePhrases.resolve`."""
+    return read_times(text).resolve(now)
 
 
 def mentions_time(text: str) -> bool:
     """Does ``text`` hold a phrase :func:`time_reference` turns into a window?"""
-    probe = time_reference(text, datetime(2000, 1, 1, 12, tzinfo=UTC))
-    return probe.window is not None
+    return read_times(text).windowed

@@ -3,7 +3,8 @@
 ``parse_question`` is the entry point (see :mod:`.question` for its stages); the stages live in
 one module each: ``position`` (stated coordinates), ``local`` (things seen together), ``clauses``
 (routes, directions, landmarks, nearest), ``target`` (what is asked for), ``common`` (shared
-regex pieces and text helpers), ``kind`` (which kind of answer is asked for).
+regex pieces and text helpers), ``kind`` (which kind of answer is asked for), ``when`` (what it
+says about time: the stated clock, time phrases read without a clock, an event, a stop).
 """
 
 from .common import split_list

@@ -25,10 +25,11 @@ from typing import Any
 from ...errors import MetamemoryError
 from ..chunk import noun_phrase
 from ..needs import things_for
+from ..timeref import read_times, stated_times
 from ..words import COLOURS, colour, normalise, tokens
 from .clauses import Spatial, on_the_way, place_in, place_of, route, spatial
 from .common import NUM, join, sentences, singular, strip_punct
-from .kind import POSITION, Kind, question_kind, with_relation
+from .kind import DURATION, POSITION, TIME, Kind, position_form, question_sentence, with_relation
 from .local import PLACE_NOUNS, TOGETHER, listed_before, listed_things, where_am_i, which_place
 from .places import indefinite, read_places, with_places
 from .position import extract_position
@@ -48,6 +49,7 @@ from .target import (
     target,
     vague,
 )
+from .when import TimeAsk, read_time_ask
 
 #: words asking where a thing used to be, in a memory of several visits
 _BEFORE = re.compile(r"\b(?:before|previously|used\s+to\s+be|originally|at\s+first|formerly)\b", re.IGNORECASE)
@@ -123,6 +125,8 @@ class Question:
     normalised: str = ""
     #: where each feature stands in :attr:`normalised` (features whose words are not there: absent)
     spans: dict[str, Span] = field(default_factory=dict)
+    #: what it says about time: stated clock, time phrases, event, stop (:class:`.when.TimeAsk`)
+    time: TimeAsk = field(default_factory=TimeAsk)
 
     def summary(self) -> str:
         """The parse in one sentence, as a hint for a model that reads the question itself."""
@@ -143,6 +147,7 @@ class Question:
         d = {k: v.value if isinstance(v, Enum) else v for k, v in asdict(self).items()}
         d["at"] = list(self.at) if self.at is not None else None
         d["spans"] = {k: list(v) for k, v in self.spans.items()}
+        d["time"] = self.time.to_json()
         return d
 
 
@@ -251,6 +256,31 @@ _STANDS = re.compile(
 )
 
 
+def _time_and_body(text: str) -> tuple[Kind, str, TimeAsk]:
+    """(the kind the question's leads ask for, the text the parser reads, its time features).
+
+    The stated clock is cut first. A position question is read with the time phrases of its asking
+    sentence cut out when they narrow the window ("Where was the toolbox this morning?"; a phrase in
+    another sentence stays: "I have a meeting at 3 pm."); a time, duration or yes/no question with
+    all of its time phrases cut, a time or duration question with its asking clause in "where ..."
+    form (:func:`.kind.position_form`: "When did I last see the red toolbox?" is read as "where did I
+    last see the red toolbox?"; the event it names is read from that form for every kind)."""
+    stated = stated_times(text)
+    kind, sentence = question_sentence(text)
+    body = normalise(stated.text)
+    if kind == POSITION:
+        phrases = read_times(sentence)
+        if phrases.windowed and sentence in body:
+            body = body.replace(sentence, phrases.text)
+        return kind, body, read_time_ask(stated, phrases, body, sentence)
+    phrases = read_times(body)
+    where = normalise(position_form(phrases.text))
+    # "how long was I in the Library?" names its thing once asked as "where was I in the Library?";
+    # a yes/no question names it as it stands ("Do you recall seeing a blue backpack?")
+    body = where if kind in (TIME, DURATION) else normalise(phrases.text)
+    return kind, body, read_time_ask(stated, phrases, where, question_sentence(phrases.text)[1])
+
+
 def parse_question(text: str) -> Question:
     """Parse a location question into its features (see the module docs)."""
     if not isinstance(text, str):
@@ -260,8 +290,9 @@ def parse_question(text: str) -> Question:
     norm = normalise(text)
     if not strip_punct(norm):
         raise QuestionError("question is empty; ask e.g. 'Where is the nearest vending machine?'")
-    letters = [c for c in norm if c.isalpha()]
-    work = norm.lower() if len(letters) > 3 and all(c.isupper() for c in letters) else norm
+    asked_kind, body, time = _time_and_body(text)
+    letters = [c for c in body if c.isalpha()]
+    work = body.lower() if len(letters) > 3 and all(c.isupper() for c in letters) else body
     at, work, stated = extract_position(work)
     confidence: dict[str, float] = {}
     if at is not None:
@@ -269,11 +300,13 @@ def parse_question(text: str) -> Question:
 
     def result(category: str, intent: str, target_text: str | None, **kw: Any) -> Question:
         asked = with_relation(
-            question_kind(text),
+            asked_kind,
             text,
             on_route=intent == Intent.ON_ROUTE,
             related=intent in (Intent.DIRECTION, Intent.NEAR_LANDMARK, Intent.NEAREST, Intent.ON_ROUTE),
         )
+        if asked != POSITION and time.event is not None:  # "when did I leave the Library": the Library
+            target_text, kw["query"] = time.event.thing, time.event.thing
         kw.setdefault("query", target_text or "")
         named = {"target": target_text, **{k: kw.get(k) for k in ("start", "end", "landmark", "direction", "need")}}
         return Question(
@@ -287,6 +320,7 @@ def parse_question(text: str) -> Question:
             normalised=norm,
             before=bool(_BEFORE.search(norm)),
             spans=_spans(norm, named, _number_span(norm, at)),
+            time=time,
             **kw,
         )
 
