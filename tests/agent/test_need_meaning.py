@@ -53,3 +53,4 @@ def test_a_need_whose_things_the_memory_never_saw_is_not_seen(memory):
     # a printer meets the need; no caption shows one (a bench, a bin, a plant, a charging station do)
     answer = answer_question(memory, "Is there somewhere I could print a document?", planner="rules")
     assert answer.position is None and answer.reason.startswith(NOT_SEEN), answer.reasoning
+

@@ -106,6 +106,17 @@ def test_a_lone_image_yes_is_no_support(hand_memory) -> None:
     assert answer.refused
 
 
+def test_an_unsupported_target_falls_back_to_a_thing_another_sentence_names(hand_memory) -> None:
+    from dataclasses import replace
+
+    ctx = ToolContext(hand_memory, vlm=resolve("vlm", "fake"), map_reader="rules")
+    parsed = parse_question("Where is the harp?")
+    assert RulePlanner(ctx, Trace("q")).run(parsed).position is None  # nothing supports a harp
+    told = replace(parsed, mentions=["microwave"])  # "My friend said 'by the microwave'. ..."
+    plan = RulePlanner(ctx, Trace("q")).run(told)
+    assert plan.position == (42.0, 0.0)
+
+
 def test_the_planner_can_be_told_not_to_refuse(hand_memory) -> None:
     ctx = ToolContext(hand_memory, vlm=resolve("vlm", "fake"), map_reader="rules")
     plan = RulePlanner(ctx, Trace("q"), refuse=False).run("Where is the harp?")

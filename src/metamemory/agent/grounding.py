@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 from ..language.chunk import noun_phrases
 from ..language.needs import PURPOSES, purpose_texts
 from ..language.parse import ParsedQuestion
-from ..language.parse.structure import head_of
+from ..language.parse.structure import head_of, names_place
 from ..language.parse.target import TargetKind
 from ..language.spelling import correct
 from ..language.words import colour, readings
@@ -32,6 +32,8 @@ if TYPE_CHECKING:
 #: (all-MiniLM-L6-v2, "somewhere to <need>" against "somewhere to <cue>: <things>": "plug in my
 #: laptop" / charge 0.52, "use the loo" / restroom 0.47; "get a bite" / exercise 0.47 is a miss)
 NEED_SIM = 0.45
+#: an unsupported target falls back to at most this many other things the question names
+MAX_FALLBACKS = 4
 
 
 class Grounding:
@@ -61,6 +63,8 @@ class Grounding:
             end=fix(q.end),
             landmark=fix(q.landmark),
             things=[fix(t) or t for t in q.things],
+            phrases=[fix(t) or t for t in q.phrases],
+            mentions=[fix(t) or t for t in q.mentions],
         )
         if changes:
             self.trace.note("note", f"spelling: {changes}")
@@ -69,18 +73,21 @@ class Grounding:
     def ground(self, q: ParsedQuestion) -> ParsedQuestion:
         """The target grounded in what the memory saw: when no caption uses the target's head noun,
         nor a word of nearly its meaning (by the embedder, among the captions it retrieves), but
-        another thing the sentence names is one the captions speak about, that thing is the target
-        ("could you spot the sofa": "spot" is no thing the memory holds, "sofa" is)."""
+        another thing the question sentence names is one the captions speak about, that thing is
+        the target ("could you spot the sofa": "spot" is no thing the memory holds, "sofa" is)."""
         if q.target_kind != TargetKind.FIND or not q.target:
             return q
         vocabulary = caption_stats(self.ctx.memory).vocabulary
         if _grounded(q.target, vocabulary):
             return q
-        if len(q.phrases) < 2 or not any(p != q.target and _grounded(p, vocabulary) for p in q.phrases):
-            return self._captions_name(q, vocabulary)
-        other = next((p for p in q.phrases if p != q.target and _grounded(p, vocabulary)), None)
+        # another thing the question sentence names (the other sentences' things wait for a
+        # refusal: "sitting on a sofa ... where's the water fountain" asks for no sofa), else the
+        # target as the captions name it
+        other = next(
+            (p for p in q.phrases if p != q.target and not names_place(p) and _grounded(p, vocabulary)), None
+        )
         if other is None:
-            return q
+            return self._captions_name(q, vocabulary)
         # a word the captions never use may still mean one they do ("couch" where they say "sofa")
         seen = [c.caption for c in self.lookup(q.target, k=5)]
         if near_words(head_of(q.target), seen, self.ctx.memory.embedder):
@@ -155,11 +162,17 @@ class Grounding:
         return supported(hits, stored, self.fit(hits, [thing])[0])
 
     def _supported_phrase(self, q: ParsedQuestion) -> str | None:
-        """The first other thing the question sentence names that the memory supports, if any."""
+        """The first other thing the question names that the memory supports, if any: those of the
+        question sentence first, then those of its other sentences (at most :data:`MAX_FALLBACKS`
+        checked: "My buddy texted 'meet at the red sofa'. Any idea where she means?")."""
         own = head_of(q.target or "")
-        for phrase in q.phrases:  # another thing, not the same one with fewer words ("sofa" for "purple sofa")
-            if head_of(phrase) != own and self.thing_supported(phrase, self.ssr(phrase)):
-                return phrase
+        vocabulary = caption_stats(self.ctx.memory).vocabulary
+        # another thing, not the same one with fewer words ("sofa" for "purple sofa")
+        others = [p for p in dict.fromkeys([*q.phrases, *q.mentions]) if head_of(p) != own and not names_place(p)]
+        for phrase in others[:MAX_FALLBACKS]:
+            named = self._as_captions_say(phrase, vocabulary)  # "black fridge": "black refrigerator"
+            if self.thing_supported(named, self.ssr(named)):
+                return named
         return None
 
     @staticmethod

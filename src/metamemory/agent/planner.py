@@ -244,7 +244,7 @@ class RulePlanner(Grounding):
             result = answer_local(self, q)
         else:
             result = self.answer(q)
-        result.parsed = q
+        result.parsed = result.parsed or q  # a fallback's parse, when the answer fell back to another thing
         return result
 
     def answer(self, q: ParsedQuestion) -> PlanResult:
@@ -296,7 +296,10 @@ class RulePlanner(Grounding):
             other = self._supported_phrase(q)
             if other is not None:  # another thing the sentence names is one the memory saw
                 self.trace.note("note", f"grounded: nothing supports {target!r}; {other!r} is supported")
-                return self.answer(replace(q, target=other, query=other, phrases=[]))
+                fallback = replace(q, target=other, query=other, phrases=[], mentions=[])
+                result = self.answer(fallback)
+                result.parsed = result.parsed or fallback
+                return result
             miss = ranked[0]  # the nearest miss is shown as the evidence of the refusal
             return PlanResult(
                 None, [miss.candidate.id, *evidence], not_seen_text(target, miss.candidate, miss.semantic), NOT_SEEN, landmarks=landmarks

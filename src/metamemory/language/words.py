@@ -25,7 +25,7 @@ COLOUR_ALIASES = {"gray": "grey", "golden": "gold"}
 COLOUR_SHADES = frozenset(["dark", "light", "bright", "pale"])
 
 DETERMINERS = wordset(
-    "a an the this that these those my our your his her their its some any every each another"
+    "a an the this that these those my our your his her their its some any every each another whichever whatever"
 )
 PRONOUNS = wordset(
     "i me we us you he him she her it they them myself ourselves yourself itself mine yours ours"
@@ -56,6 +56,11 @@ QUANTIFIERS = wordset(
 )
 NEGATIONS = frozenset(["not", "no", "never", "none", "nothing"])
 SUPERLATIVES = frozenset(["nearest", "closest", "nearby", "closeby"])
+#: adjectives whose superlative asks for the nearest one: "closest", "quickest", "fastest to reach"
+NEAR_ADJECTIVES = wordset("near close short quick fast easy soon")
+#: words of how far, which a "least" word before them makes a nearest: "the least *walk*", "least *far*"
+DISTANCE_WORDS = wordset("far walk walking distance distant trek trip travel steps journey hike stroll effort away")
+LEAST_WORDS = wordset("least fewest minimum smallest shortest lowest")
 
 #: nouns for people and for time: never the thing a question is about ("my friend", "ten minutes")
 PEOPLE = wordset(
@@ -71,6 +76,11 @@ TIME_WORDS = wordset(
 )
 
 #: nouns of a relative position, not of things: "on one side of me", "on the other", "right in front"
+#: nouns of a place as such: "which *room* has ...", "what *part* of campus is this", "name the *spot*"
+PLACE_NOUNS = wordset(
+    "room place area spot corner space office zone location hall hallway corridor lab laboratory section part "
+    "region building floor venue site campus grounds"
+)
 RELATIONAL_NOUNS = wordset("side sides other others front back left right middle top bottom rear edge")
 
 #: nouns of talk, not of things: "I need your help", "quick question", "if it's no trouble"
@@ -240,3 +250,20 @@ def lemmas(word: str) -> frozenset[str]:
 def content_words(text: str) -> list[str]:
     """The lemmas of the words that carry meaning, in order (stop words and padding dropped)."""
     return [lemma(t) for t in tokens(text) if t not in STOP_WORDS and t not in NEGATIONS]
+
+
+def asks_nearest(text: str) -> bool:
+    """Does ``text`` ask for the nearest one, by a superlative of nearness: "nearest", "closest",
+    "quickest", "reach fastest" (the superlative of an adjective of :data:`NEAR_ADJECTIVES`, by
+    lemminflect's lexicon), or a word of :data:`LEAST_WORDS` before a word of how far ("the least
+    walk", "least far from there", "the minimum distance")?"""
+    from lemminflect import getAllLemmas
+
+    words = tokens(text)
+    for i, word in enumerate(words):
+        lemmas = getAllLemmas(word).get("ADJ", ())
+        if word.endswith("est") and word not in lemmas and set(lemmas) & NEAR_ADJECTIVES:
+            return True
+        if word in LEAST_WORDS and DISTANCE_WORDS & set(words[i + 1 : i + 3]):
+            return True
+    return False

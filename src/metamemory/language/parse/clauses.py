@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from ..words import asks_nearest
 from .common import DIR, END, LM, NEAR, SELF, F, clean_np, cut, landmark, singular
 
 # a named place in a lower-case question: "the library", "room 423", or a capitalised name
@@ -203,6 +204,12 @@ def place_of(context: str) -> str | None:
     return name
 
 
+#: places that say nowhere in particular: another clause may name the place
+_VAGUE_PLACES = frozenset(["somewhere", "anywhere", "everywhere", "someplace", "here", "there"])
+#: a clause's subject, never the start of a place's name
+_SUBJECTS = frozenset(["i", "we", "you", "he", "she", "they", "it"])
+
+
 @dataclass
 class Spatial:
     """What the spatial clauses of a question say; set fields are kept (the question's own win)."""
@@ -218,13 +225,17 @@ def spatial(s: str, sp: Spatial) -> str:
     direction, direction_landmark, s = _direction(s)
     before = s
     place, role, near_self, s = _near(s)
+    if place and place.lower() in _VAGUE_PLACES:  # "lying around somewhere close to Room 143": the next one
+        place, role, near_self, s = _near(s)
+    if place and place.split(" ")[0].lower() in _SUBJECTS:  # "a microwave nearby I could pop out to"
+        place, role = None, None
     sp.direction = sp.direction or direction
     near_landmark = place if role == "landmark" else None
     sp.landmark = sp.landmark or direction_landmark or near_landmark
     if role == "start" and place:
         sp.start = sp.start or place
     superlative = near_landmark is not None and bool(_NEAREST_WORD.search(before))  # "closest to the ATM"
-    if _NEAREST_WORD.search(s) or near_self or superlative:
+    if _NEAREST_WORD.search(s) or near_self or superlative or asks_nearest(s):
         sp.nearest = max(sp.nearest, 1.0)
     elif NEAREST.search(s):
         sp.nearest = max(sp.nearest, 0.8)  # "nearby", "close by": near, said loosely

@@ -24,7 +24,7 @@ import re
 from enum import StrEnum
 
 from ..timeref import stated_times
-from ..words import ABSTRACT, AUXILIARIES, STOP_WORDS, normalise, readings
+from ..words import ABSTRACT, AUXILIARIES, PLACE_NOUNS, STOP_WORDS, normalise, readings, wordset
 from .common import INSTRUMENT_NEED, POLITE, F, sentences, strip_punct
 
 
@@ -107,11 +107,11 @@ _ACTIVITY_THERE = re.compile(
     F,
 )
 _DEICTIC = re.compile(r"\b(?:here|this\s+(?:road|street|path|place|spot|way|sidewalk|area|room|floor))\b", F)
-_CLAUSE = re.compile(r"(?:^|[,;:]\s*|\s+-\s+|\bbut\s+|\band\s+(?=(?:when|where|how|did|do|have)\b))", F)
+_CLAUSE = re.compile(r"(?:^|[,;:]\s*|\s+-\s+|\s*[\u2013\u2014]\s*|\bbut\s+|\band\s+(?=(?:when|where|how|did|do|have)\b))", F)
 
 
 def _clause_starts(s: str) -> list[int]:
-    """Where clauses of ``s`` start: the sentence start, then after ``,;:``, "but", " - "."""
+    """Where clauses of ``s`` start: the sentence start, then after ``,;:``, "but", " - " or a dash."""
     return sorted({m.end() for m in _CLAUSE.finditer(s) if s[m.end() :].strip()})
 
 
@@ -141,6 +141,8 @@ def _lead(s: str, embedded: bool = False) -> str | None:
             return POSITION  # "What do I use to put out a fire?": the thing that meets the need
         if kind == TEXT and m.group().lower() == "what" and _names_a_thing(s[m.end() :]):
             return POSITION  # "What sofa is the shortest walk from Room 143?": which one, where
+        if kind == TEXT and m.group().lower() in ("what", "name") and _names_a_place(s[m.end() :]):
+            return POSITION  # "What part of campus is this?", "Name the spot where ...": a place
         return kind
     return None
 
@@ -152,6 +154,26 @@ def _names_a_thing(rest: str) -> bool:
     if not words or words[0] in STOP_WORDS or words[0] in ABSTRACT or "NOUN" not in readings(words[0]):
         return False
     return "VERB" not in readings(words[0]) or (len(words) > 1 and words[1] in AUXILIARIES)
+
+
+#: words between "what" / "name" and the noun it asks for: "what *is this* place called"
+_BEFORE_NOUN = wordset("is are was were the this that these those a an exactly precisely")
+
+
+def _names_a_place(rest: str) -> bool:
+    """Does "what" / "name" ask for a place ("what *part* of campus is this", "what is this *place*
+    called", "name the *spot* where ...")? Its first word past a copula and determiners is a place noun."""
+    words = [w for w in re.findall(r"[a-z]+", rest.lower())[:4] if w not in _BEFORE_NOUN]
+    return bool(words) and words[0].removesuffix("s") in PLACE_NOUNS
+
+
+def asks_for_place(sentence: str) -> bool:
+    """Does a clause of ``sentence`` ask "what" / "name" of a place ("what part of campus is this")?"""
+    for clause in _clauses(strip_punct(sentence)):
+        m = re.match(r"(?:what|name)\b", clause, F)
+        if m and _names_a_place(clause[m.end() :]):
+            return True
+    return False
 
 
 _ASKING_WHEN = re.compile(rf"^(?:when|(?:at\s+)?what\s+time|since\s+when)\s+{_AUX}\b|^how\s+long\s+ago\b", F)
@@ -169,8 +191,8 @@ def _binary(s: str) -> str:
         return POSITION  # "Can I get water on the way?": a need, answered with a place
     if re.match(r"(?:can|could|would|will)\s+you\b", s, F):
         return POSITION  # "Could you do me a favour and find ...": a request
-    if re.match(r"(?:do|does)\s+(?:you|we)\s+(?:have|got)\b", s, F):
-        return POSITION  # "Do you have a charger?": where one is
+    if re.match(r"(?:do|does)\s+(?:you|we|they|anyone|anybody|someone|somebody|people)\s+(?:have|got|keep|sell|stock)\b", s, F):
+        return POSITION  # "Do you have a charger?", "Do they have any snack machines ...?": where one is
     return BINARY
 
 

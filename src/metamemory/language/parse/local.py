@@ -7,6 +7,7 @@ import re
 from ..chunk import noun_phrases
 from ..words import (
     ABSTRACT,
+    PLACE_NOUNS,
     PRONOUNS,
     RELATIONAL_NOUNS,
     TIME_WORDS,
@@ -14,7 +15,6 @@ from ..words import (
     colour,
     inflected_verb,
     readings,
-    wordset,
 )
 from .common import POLITE, F, clean_np, list_parts, split_list, strip_punct
 
@@ -53,10 +53,6 @@ _AROUND_ME = re.compile(
 )
 
 #: words for a place a question may ask for ("which room", "the spot where ...")
-PLACE_NOUNS = wordset(
-    "room place area spot corner space office zone location hall hallway corridor lab laboratory section part "
-    "region building floor venue site"
-)
 _PLACE = rf"(?:{'|'.join(sorted(PLACE_NOUNS))})s?"
 _HAS = (
     r"(?:(?:is\s+|has\s+)?got|has|have|had|contains?|containing|with|featuring|features|includes?|including|holds?|"

@@ -26,14 +26,23 @@ from ...errors import MetamemoryError
 from ..chunk import noun_phrase
 from ..needs import things_for
 from ..timeref import read_times, stated_times
-from ..words import COLOURS, colour, normalise, tokens
+from ..words import COLOURS, PLACE_NOUNS, colour, normalise, tokens
 from .clauses import Spatial, on_the_way, place_in, place_of, route, spatial
 from .common import NUM, join, sentences, singular, strip_punct
-from .kind import DURATION, POSITION, TIME, Kind, position_form, question_sentence, with_relation
-from .local import PLACE_NOUNS, TOGETHER, listed_before, listed_things, where_am_i, which_place
+from .kind import (
+    DURATION,
+    POSITION,
+    TIME,
+    Kind,
+    asks_for_place,
+    position_form,
+    question_sentence,
+    with_relation,
+)
+from .local import TOGETHER, listed_before, listed_things, where_am_i, which_place
 from .places import indefinite, read_places, with_places
 from .position import extract_position
-from .structure import PLACE_WORDS, head_of, loose_colour, structural_targets
+from .structure import PLACE_WORDS, head_of, loose_colour, names_place, structural_targets
 from .target import (
     FIND,
     NEED,
@@ -119,6 +128,9 @@ class Question:
     #: the things the question sentence names, by its structure (:func:`.target.structural_targets`):
     #: the candidates the memory grounds the target among (:meth:`RulePlanner.ground`)
     phrases: list[str] = field(default_factory=list)
+    #: the things the question's other sentences name (its context: "My study buddy said 'the red
+    #: sofa'"), the candidates grounding falls back to after :attr:`phrases`
+    mentions: list[str] = field(default_factory=list)
     #: the question asks where a thing used to be ("Where was the toolbox before?")
     before: bool = False
     #: the question as the parser read it (quotes, contractions, spacing normalised)
@@ -234,6 +246,34 @@ def _spans(norm: str, features: dict[str, Any], at_span: Span | None) -> dict[st
     return out
 
 
+#: a quotation inside a sentence ("texted 'meet at the red sofa'"): read as a sentence of its own
+_QUOTED = re.compile(r"(?<![\w'])['\"](?P<said>[^'\"]{3,}?)['\"](?![\w'])")
+
+
+def _mentions(
+    asked: str, context: list[str], candidates: list[str], roles: list[str | None], places: Any
+) -> list[str]:
+    """The other things the question names, for grounding to fall back to: those its asking
+    sentence places ("meet my tutor by *the white car*"), then those its other sentences name
+    (quotations read on their own), less its candidates and target (``roles[0]``), and the places
+    it names or its other ``roles`` hold unless a colour makes them things ("the blue sofa")."""
+    # a place named is no thing to fall back to; a coloured one is a thing ("in the black fridge")
+    taken = {x.lower() for x in [*candidates, roles[0]] if x}
+    taken |= {x.lower() for x in roles[1:] if x and not _coloured(x)}
+    taken |= {m.text.lower() for m in places.mentions if not _coloured(m.text)}
+    out: list[str] = []
+    for sentence in [asked, *context]:
+        pieces = [m.group("said") for m in _QUOTED.finditer(sentence)] + [_QUOTED.sub(",", sentence)]
+        for piece in pieces:
+            found = structural_targets(piece, located_too=True)
+            out += [t for t in found if t.lower() not in taken and not names_place(t) and t not in out]
+    return out
+
+
+def _coloured(text: str) -> bool:
+    return any(colour(w.lower()) for w in text.split(" "))
+
+
 def _specific(phrase: str) -> bool:
     return bool(COLOURS & set(tokens(phrase))) or " with " in phrase or any(ch.isdigit() for ch in phrase)
 
@@ -344,6 +384,12 @@ def parse_question(text: str) -> Question:
     if len(listed) >= 2:  # "A bench, a lamp and a bin all in one spot. Where's that?"
         confidence["things"] = 0.8
         return result("local", "which_place", "place with " + join(listed), things=listed)
+    if asks_for_place(parts[asked_at]):  # "Looking at a red ball and a bench, what part of campus is this?"
+        named = [t for p in parts for t in structural_targets(p, located_too=True) if not names_place(t)]
+        named = [t for t in dict.fromkeys(named) if head_of(t) not in PLACE_NOUNS and not vague(Target(t))]
+        if len(named) >= 2:
+            confidence["things"] = 0.7
+            return result("local", "which_place", "place with " + join(named), things=named)
     qi = pick_question(parts)
     q, context = parts[qi], parts[:qi] + parts[qi + 1 :]
     named_places = read_places(q, context)  # the places named, by the words that govern them
@@ -432,15 +478,16 @@ def parse_question(text: str) -> Question:
         confidence["nearest"] = sp.nearest
     start = start or sp.start
     if (
-        not (sp.nearest or on_route or sp.landmark or start or sp.start or sp.direction)
+        not (sp.nearest or on_route or sp.landmark or sp.direction)
         and at is None
-        and named_places.origin
+        and (named_places.origin or start or sp.start)
         and found.kind == FIND
         and indefinite(q, found.text)
     ):  # "Smoke in the EE Pantry! Where's an extinguisher?": any one, so the one nearest the asker
         sp.nearest = 0.7
-    if sp.nearest and not (start or sp.landmark) and at is None:
-        # "Stuck in Room 232 with rubbish. Which bin is closest?": where the asker is
+    if (sp.nearest or sp.direction) and not (start or sp.landmark) and at is None:
+        # "Stuck in Room 232 with rubbish. Which bin is closest?", "Heading east out of Room 643":
+        # where the asker is
         start = named_places.origin or _context_place(context)
     for name, value in (
         ("start", start),
@@ -471,4 +518,7 @@ def parse_question(text: str) -> Question:
         query=query,
         target_kind=TargetKind(found.kind),
         phrases=candidates,
+        mentions=_mentions(
+            parts[qi], [p for i, p in enumerate(parts) if i != qi], candidates, [found.text, start, sp.landmark], named_places
+        ),
     )

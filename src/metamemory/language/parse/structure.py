@@ -10,6 +10,7 @@ from ..chunk import LOCATIVE, noun_phrase, noun_phrases, tokenize
 from ..words import (
     ABSTRACT,
     PEOPLE,
+    PLACE_NOUNS,
     PRONOUNS,
     STOP_WORDS,
     TIME_WORDS,
@@ -25,6 +26,13 @@ from .common import POLITE, strip_punct
 PLACE_WORDS = frozenset(["place", "spot", "somewhere", "anywhere", "area", "room", "space", "someplace"])
 
 OF_HEADS = frozenset(["location", "position", "whereabouts", "coordinates", "place", "spot", "way", "direction"])
+
+
+def names_place(text: str) -> bool:
+    """Does ``text`` name a place ("Room 546", "the Gym", "campus"), not a thing in one?"""
+    words = text.split(" ")
+    named = any(w[:1].isupper() or any(c.isdigit() for c in w) for w in words)
+    return named or head_of(text) in PLACE_WORDS | PLACE_NOUNS
 
 
 def _named_thing(text: str, head: str) -> tuple[str, str] | None:
@@ -50,11 +58,12 @@ def _named_thing(text: str, head: str) -> tuple[str, str] | None:
 _PREDICATE_OPENERS = (["this", "is"], ["that", "is"], ["it", "is"])
 
 
-def structural_targets(q: str) -> list[str]:
+def structural_targets(q: str, located_too: bool = False) -> list[str]:
     """The things a question sentence names, from its structure alone, in order: its noun phrases
     (verbs before their objects, words after a subject and its auxiliary are not nouns: "could you
     *spot* the sofa", "do you *recall* a bin"), less those that name no thing (:func:`_named_thing`).
-    These are the candidate targets the memory then grounds (:mod:`metamemory.agent.grounding`)."""
+    These are the candidate targets the memory then grounds (:mod:`metamemory.agent.grounding`).
+    ``located_too``: also the things a locative after the first one names ("by the white car")."""
     text = strip_punct(POLITE.sub("", q))
     low = text.lower()
     out: list[str] = []
@@ -73,7 +82,7 @@ def structural_targets(q: str) -> list[str]:
         after = tokens(low[at:])[:2] if i >= 0 else []
         if after[:1] == ["of"] and after[1:] and after[1] in WH_WORDS:
             named = None  # "lost track of where the key went", "an idea of where": no thing
-        if named is not None and named[0] not in out and not located:
+        if named is not None and named[0] not in out and (located_too or not located):
             out.append(named[0])
     return out
 

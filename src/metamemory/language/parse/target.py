@@ -21,6 +21,7 @@ from ..words import (
     PRONOUNS,
     STOP_WORDS,
     TIME_WORDS,
+    asks_nearest,
     colour,
     lemma,
     tokens,
@@ -419,12 +420,17 @@ def fallback(text: str) -> str:
 
 
 def pick_question(sentences: list[str]) -> int:
-    """Index of the sentence that asks: the last with a lead and a '?', else the last with a lead,
+    """Index of the sentence that asks: the last with a lead and a '?', else the last '?' that asks
+    for the nearest ("I'd like the least walking. Closest dispenser?"), else the last with a lead,
     else the last with a '?' ("Where's the printer? I have to print my pass." asks where)."""
     for asking in (True, False):
         for i in range(len(sentences) - 1, -1, -1):
             if (not asking or sentences[i].endswith("?")) and _leads(strip_punct(sentences[i]) + " "):
                 return i
+        if asking:
+            for i in range(len(sentences) - 1, -1, -1):
+                if sentences[i].endswith("?") and asks_nearest(sentences[i]):
+                    return i
     for i in range(len(sentences) - 1, -1, -1):
         if sentences[i].endswith("?"):
             return i
