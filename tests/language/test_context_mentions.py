@@ -92,3 +92,10 @@ def test_a_place_is_no_thing_to_fall_back_to() -> None:
 
     assert names_place("campus") and names_place("Room 546") and names_place("the EE Pantry")
     assert not names_place("blue sofa") and not names_place("vending machine")
+
+
+def test_things_listed_before_a_which_spot_question_are_seen_together() -> None:
+    q = parse_question("Yellow ball at my feet, a bench, and a trash bin. Which spot on campus am I at?")
+    assert q.intent == "which_place" and q.things == ["Yellow ball", "bench", "trash bin"]  # no feet
+    single = parse_question("did your camera pick up a black couch at some point. which building")
+    assert single.intent != "which_place"  # one thing seen, no list

@@ -63,11 +63,15 @@ DISTANCE_WORDS = wordset("far walk walking distance distant trek trip travel ste
 LEAST_WORDS = wordset("least fewest minimum smallest shortest lowest")
 
 #: nouns for people and for time: never the thing a question is about ("my friend", "ten minutes")
+#: the asker's body: "at my feet", "grazed his knee" name no thing to look for
+BODY_WORDS = wordset(
+    "foot feet hand hands arm arms leg legs knee knees head back finger fingers toe toes ankle ankles eye eyes"
+)
 PEOPLE = wordset(
     """friend friends colleague colleagues boss sister brother son daughter mother father mom mum dad wife
     husband girlfriend boyfriend partner kid kids child children someone somebody anyone person people
     teacher student students club team family mechanic guest guests visitor visitors manager neighbour
-    neighbor roommate classmate classmates buddy guy guys lady man woman group"""
+    neighbor roommate classmate classmates buddy guy guys lady man woman group boy boys girl girls baby toddler"""
 )
 TIME_WORDS = wordset(
     """second seconds sec secs minute minutes min mins hour hours hr hrs morning afternoon evening night today tonight tomorrow

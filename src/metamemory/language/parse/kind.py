@@ -168,9 +168,10 @@ def _names_a_place(rest: str) -> bool:
 
 
 def asks_for_place(sentence: str) -> bool:
-    """Does a clause of ``sentence`` ask "what" / "name" of a place ("what part of campus is this")?"""
+    """Does a clause of ``sentence`` ask "what" / "which" / "name" of a place ("what part of campus
+    is this", "which spot am I at")?"""
     for clause in _clauses(strip_punct(sentence)):
-        m = re.match(r"(?:what|name)\b", clause, F)
+        m = re.match(r"(?:what|which|name)\b", clause, F)
         if m and _names_a_place(clause[m.end() :]):
             return True
     return False

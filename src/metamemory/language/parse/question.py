@@ -270,6 +270,14 @@ def _mentions(
     return out
 
 
+def _coordinated(sentence: str) -> list[str]:
+    """The things a sentence lists ("a red ball, a bench and a bin"): its things, when it names two
+    or more joined by a comma or "and" (one thing seen "at some point" is no list)."""
+    things = [t for t in structural_targets(sentence, located_too=True) if not names_place(t)]
+    joined = re.search(r",|\band\b|&", sentence) is not None
+    return things if len(things) >= 2 and joined else []
+
+
 def _coloured(text: str) -> bool:
     return any(colour(w.lower()) for w in text.split(" "))
 
@@ -385,7 +393,7 @@ def parse_question(text: str) -> Question:
         confidence["things"] = 0.8
         return result("local", "which_place", "place with " + join(listed), things=listed)
     if asks_for_place(parts[asked_at]):  # "Looking at a red ball and a bench, what part of campus is this?"
-        named = [t for p in parts for t in structural_targets(p, located_too=True) if not names_place(t)]
+        named = [t for p in parts for t in _coordinated(p)]
         named = [t for t in dict.fromkeys(named) if head_of(t) not in PLACE_NOUNS and not vague(Target(t))]
         if len(named) >= 2:
             confidence["things"] = 0.7

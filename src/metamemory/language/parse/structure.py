@@ -9,6 +9,7 @@ from __future__ import annotations
 from ..chunk import LOCATIVE, noun_phrase, noun_phrases, tokenize
 from ..words import (
     ABSTRACT,
+    BODY_WORDS,
     PEOPLE,
     PLACE_NOUNS,
     PRONOUNS,
@@ -30,8 +31,8 @@ OF_HEADS = frozenset(["location", "position", "whereabouts", "coordinates", "pla
 
 def names_place(text: str) -> bool:
     """Does ``text`` name a place ("Room 546", "the Gym", "campus"), not a thing in one?"""
-    words = text.split(" ")
-    named = any(w[:1].isupper() or any(c.isdigit() for c in w) for w in words)
+    words = text.split(" ")  # a capital names ("the Gym"), a colour's does not ("Yellow ball at ...")
+    named = any((w[:1].isupper() and not colour(w.lower())) or any(c.isdigit() for c in w) for w in words)
     return named or head_of(text) in PLACE_WORDS | PLACE_NOUNS
 
 
@@ -47,7 +48,9 @@ def _named_thing(text: str, head: str) -> tuple[str, str] | None:
         return None
     if low in PLACE_WORDS and text.lower() != low:  # "Room 224", "the Gym Storage room": a named place
         return text, low
-    if low in PEOPLE or low in TIME_WORDS or low in PRONOUNS or low in ABSTRACT or low in PLACE_WORDS:
+    if low in PEOPLE or low in BODY_WORDS or low in TIME_WORDS or low in PRONOUNS or low in ABSTRACT:
+        return None
+    if low in PLACE_WORDS:
         return None
     if (low in STOP_WORDS and text.lower() == low) or colour(low) or not any(c.isalpha() for c in low):
         return None  # ("trash can": a compound whose head is also a closed word is a thing)
