@@ -99,3 +99,21 @@ def test_things_listed_before_a_which_spot_question_are_seen_together() -> None:
     assert q.intent == "which_place" and q.things == ["Yellow ball", "bench", "trash bin"]  # no feet
     single = parse_question("did your camera pick up a black couch at some point. which building")
     assert single.intent != "which_place"  # one thing seen, no list
+
+
+def test_a_dash_ends_a_sentence_unless_what_follows_names_nothing() -> None:
+    from metamemory.language.parse.common import sentences
+
+    assert sentences("My legs are jelly after spin class — nearest bench please?") == [
+        "My legs are jelly after spin class",
+        "nearest bench please?",
+    ]
+    assert sentences("Gym's nearest fire hydrant — where is it?") == ["Gym's nearest fire hydrant — where is it?"]
+    assert parse_question("My legs are jelly after spin class — nearest bench please?").target == "bench"
+
+
+def test_a_hyphenated_compound_reads_as_the_captions_write_it() -> None:
+    from metamemory.language.words import normalise
+
+    assert normalise("closest first-aid kit?") == "closest first aid kit?"
+    assert normalise("I'm at x=-15, y=20") == "I am at x=-15, y=20"  # a minus sign stays

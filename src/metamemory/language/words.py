@@ -160,6 +160,7 @@ def normalise(text: str) -> str:
     for pattern, repl in _CONTRACTIONS:
         text = pattern.sub(repl, text)
     text = _NOUN_S.sub(_noun_s, text)
+    text = re.sub(r"(?<=[a-z])-(?=[a-z])", " ", text)  # "first-aid kit" is "first aid kit", as captions say
     return re.sub(r"\s+", " ", text).strip()
 
 

@@ -6,7 +6,7 @@ import re
 
 from ...compass import DIRECTION_WORD
 from ..chunk import noun_phrase
-from ..words import COLOUR_SHADES, TIME_WORDS
+from ..words import AUXILIARIES, COLOUR_SHADES, PRONOUNS, TIME_WORDS, WH_WORDS
 from ..words import COLOURS as LEXICON_COLOURS
 from ..words import singular as singular_word
 
@@ -152,12 +152,27 @@ def join(items: list[str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
+#: a clause of only these words names nothing: it stays with the clause before it
+_CLOSED_CLAUSE = WH_WORDS | PRONOUNS | AUXILIARIES | frozenset(["exactly", "please", "now", "then", "one", "there"])
+
+
 def sentences(text: str) -> list[str]:
-    out = []
-    for s in re.split(r"(?<=[.?!])\s+", text):
-        s = POLITE.sub("", s.strip(" ,;:"))
-        if strip_punct(s):
-            out.append(s)
+    """The sentences of ``text``; a dash or a semicolon between two clauses ends one too ("My legs
+    are jelly after spin class \u2014 nearest bench please?"), unless what follows names nothing
+    ("Gym's nearest fire hydrant \u2014 where?")."""
+    out: list[str] = []
+    for sentence in re.split(r"(?<=[.?!])\s+", text):
+        clauses = re.split(r"(\s+[\u2013\u2014]\s+|;\s+)", sentence)
+        merged = [clauses[0]]
+        for mark, clause in zip(clauses[1::2], clauses[2::2], strict=True):
+            if set(strip_punct(clause).lower().split()) <= _CLOSED_CLAUSE:  # "where?", "where is it?"
+                merged[-1] += mark + clause
+            else:
+                merged.append(clause)
+        for s in merged:
+            s = POLITE.sub("", s.strip(" ,;:"))
+            if strip_punct(s):
+                out.append(s)
     return out
 
 
