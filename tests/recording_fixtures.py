@@ -132,3 +132,25 @@ def write_depth_recording(root: Path, camera, thing, n_frames: int = 12, t0: flo
     (root / "odometry.txt").write_text("\n".join(lines) + "\n")
     (root / "camera.json").write_text(json.dumps(camera.to_json()))
     return root
+
+
+def caption_memory(root: Path, captions: list, recording: str, embedder_spec: str = "st:all-MiniLM-L6-v2"):
+    """An in-memory-store Memory of ``captions`` ((x, y), caption) with the given embedder (the
+    bundled MiniLM by default): one recording, a segment every 3 s, ids ``<recording>-000000``..."""
+    from metamemory.backends.registry import resolve
+    from metamemory.memory import Memory
+    from metamemory.types import MemoryRecord
+
+    embedder = resolve("embedder", embedder_spec)
+    memory = Memory.create(root, embedder.name, embedder.dimension, store_uri="memory://", embedder=embedder)
+    vectors = embedder.embed([c for _, c in captions])
+    memory.store.add(
+        [
+            MemoryRecord(
+                f"{recording}-{i:06d}", c, v, 100.0 + 3 * i, 98.5 + 3 * i, 101.5 + 3 * i, x, y,
+                recording_id=recording, segment_index=i,
+            )
+            for i, (((x, y), c), v) in enumerate(zip(captions, vectors, strict=True))
+        ]
+    )
+    return memory

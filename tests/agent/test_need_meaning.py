@@ -6,8 +6,7 @@ import pytest
 
 from metamemory.agent.ask import answer_question
 from metamemory.language.parse import parse_question
-from metamemory.memory import Memory
-from metamemory.types import NOT_SEEN, MemoryRecord
+from metamemory.types import NOT_SEEN
 
 CAPTIONS = [
     ((10.0, 0.0), "A charging station with several phone cables mounted on the wall."),
@@ -19,17 +18,9 @@ CAPTIONS = [
 
 @pytest.fixture(scope="module")
 def memory(tmp_path_factory):
-    from metamemory.backends.registry import resolve
+    from recording_fixtures import caption_memory
 
-    embedder = resolve("embedder", "st:all-MiniLM-L6-v2")
-    mem = Memory.create(tmp_path_factory.mktemp("needs") / "mem", embedder.name, embedder.dimension, store_uri="memory://", embedder=embedder)
-    vectors = embedder.embed([c for _, c in CAPTIONS])
-    mem.store.add(
-        [
-            MemoryRecord(f"n-{i:06d}", c, v, 100.0 + 3 * i, 98.5 + 3 * i, 101.5 + 3 * i, x, y, recording_id="n", segment_index=i)
-            for i, (((x, y), c), v) in enumerate(zip(CAPTIONS, vectors, strict=True))
-        ]
-    )
+    mem = caption_memory(tmp_path_factory.mktemp("needs") / "mem", CAPTIONS, "n")
     yield mem
     mem.close()
 

@@ -166,13 +166,13 @@ def test_every_kind_of_question_is_parsed_once_per_ask(hand_memory, monkeypatch,
     from metamemory.language.parse import question as question_module
 
     calls: list[str] = []
-    real = question_module._time_and_body
+    real = question_module.time_and_body
 
     def counting(text: str):
         calls.append(text)
         return real(text)
 
-    monkeypatch.setattr(question_module, "_time_and_body", counting)  # every parse passes here
+    monkeypatch.setattr(question_module, "time_and_body", counting)  # every parse passes here
     answer = _ask(hand_memory, question)
     assert answer.kind == kind
     assert calls == [question]

@@ -10,8 +10,6 @@ from __future__ import annotations
 import pytest
 
 from metamemory.agent.ask import answer_question
-from metamemory.memory import Memory
-from metamemory.types import MemoryRecord
 
 CAPTIONS = [
     ((-22.0, 37.0), "The robot moves along a brick walkway lined with trees. Lamp posts stand on both sides."),
@@ -28,19 +26,9 @@ QUESTION = (
 
 @pytest.fixture(scope="module")
 def caption_memory(tmp_path_factory):
-    from metamemory.backends.registry import resolve
+    from recording_fixtures import caption_memory as build
 
-    embedder = resolve("embedder", "st:all-MiniLM-L6-v2")
-    memory = Memory.create(
-        tmp_path_factory.mktemp("navqa") / "mem", embedder.name, embedder.dimension, store_uri="memory://", embedder=embedder
-    )
-    vectors = embedder.embed([c for _, c in CAPTIONS])
-    memory.store.add(
-        [
-            MemoryRecord(f"seq-{i:06d}", c, v, 100.0 + 3 * i, 98.5 + 3 * i, 101.5 + 3 * i, x, y, recording_id="seq", segment_index=i)
-            for i, (((x, y), c), v) in enumerate(zip(CAPTIONS, vectors, strict=True))
-        ]
-    )
+    memory = build(tmp_path_factory.mktemp("navqa") / "mem", CAPTIONS, "seq")
     yield memory
     memory.close()
 

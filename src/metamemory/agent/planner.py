@@ -297,8 +297,8 @@ class RulePlanner(Grounding):
             if other is not None:  # another thing the sentence names is one the memory saw
                 self.trace.note("note", f"grounded: nothing supports {target!r}; {other!r} is supported")
                 fallback = replace(q, target=other, query=other, phrases=[], mentions=[])
-                result = self.answer(fallback)
-                result.parsed = result.parsed or fallback
+                result = self.answer(fallback)  # with no phrases or mentions left, it falls back no further
+                result.parsed = fallback
                 return result
             miss = ranked[0]  # the nearest miss is shown as the evidence of the refusal
             return PlanResult(

@@ -257,17 +257,26 @@ def content_words(text: str) -> list[str]:
     return [lemma(t) for t in tokens(text) if t not in STOP_WORDS and t not in NEGATIONS]
 
 
-def asks_nearest(text: str) -> bool:
-    """Does ``text`` ask for the nearest one, by a superlative of nearness: "nearest", "closest",
-    "quickest", "reach fastest" (the superlative of an adjective of :data:`NEAR_ADJECTIVES`, by
-    lemminflect's lexicon), or a word of :data:`LEAST_WORDS` before a word of how far ("the least
-    walk", "least far from there", "the minimum distance")?"""
+@lru_cache(maxsize=65536)
+def superlative_of(word: str) -> frozenset[str]:
+    """The adjectives ``word`` is the superlative of, by lemminflect's lexicon ("closest" ->
+    {"close"}); empty for any other word ("west", whose lemma is itself)."""
     from lemminflect import getAllLemmas
 
+    if not word.endswith("est"):
+        return frozenset()
+    adjectives = getAllLemmas(word).get("ADJ", ())
+    return frozenset() if word in adjectives else frozenset(adjectives)
+
+
+def asks_nearest(text: str) -> bool:
+    """Does ``text`` ask for the nearest one, by a superlative of nearness: "nearest", "closest",
+    "quickest", "reach fastest" (the superlative of an adjective of :data:`NEAR_ADJECTIVES`), or a
+    word of :data:`LEAST_WORDS` before a word of how far ("the least walk", "least far from
+    there", "the minimum distance")?"""
     words = tokens(text)
     for i, word in enumerate(words):
-        lemmas = getAllLemmas(word).get("ADJ", ())
-        if word.endswith("est") and word not in lemmas and set(lemmas) & NEAR_ADJECTIVES:
+        if superlative_of(word) & NEAR_ADJECTIVES:
             return True
         if word in LEAST_WORDS and DISTANCE_WORDS & set(words[i + 1 : i + 3]):
             return True

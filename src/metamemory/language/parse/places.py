@@ -21,7 +21,7 @@ import re
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-from ..words import PRONOUNS, STOP_WORDS, WH_WORDS, readings
+from ..words import PRONOUNS, STOP_WORDS, WH_WORDS, readings, superlative_of
 from .clauses import Spatial
 from .target import FIND, Target
 
@@ -118,12 +118,7 @@ def _name_word(t: _Tok) -> bool:
 
 def _superlative(word: str) -> bool:
     """"shortest", "closest", "least": an adjective's superlative (not "west", whose lemma is itself)."""
-    from lemminflect import getAllLemmas
-
-    if word in ("least", "fewest", "most"):
-        return True
-    adj = getAllLemmas(word).get("ADJ", ())
-    return word.endswith("est") and bool(adj) and word not in adj
+    return word in ("least", "fewest", "most") or bool(superlative_of(word))
 
 
 def _measured(before: str) -> bool:

@@ -18,31 +18,23 @@ summarises the features for reports and the baselines; the planner scores with t
 from __future__ import annotations
 
 import re
-from dataclasses import asdict, dataclass, field
-from enum import Enum, StrEnum
 from typing import Any
 
-from ...errors import MetamemoryError
 from ..chunk import noun_phrase
 from ..needs import things_for
-from ..timeref import read_times, stated_times
 from ..words import COLOURS, PLACE_NOUNS, colour, normalise, tokens
 from .clauses import Spatial, on_the_way, place_in, place_of, route, spatial
 from .common import NUM, join, sentences, singular, strip_punct
 from .kind import (
-    DURATION,
     POSITION,
-    TIME,
-    Kind,
     asks_for_place,
-    position_form,
-    question_sentence,
     with_relation,
 )
 from .local import TOGETHER, listed_before, listed_things, where_am_i, which_place
+from .mentions import coordinated, mentions
 from .places import indefinite, read_places, with_places
 from .position import extract_position
-from .structure import PLACE_WORDS, head_of, loose_colour, names_place, structural_targets
+from .structure import PLACE_WORDS, head_of, loose_colour, structural_targets
 from .target import (
     FIND,
     NEED,
@@ -58,113 +50,13 @@ from .target import (
     target,
     vague,
 )
-from .when import TimeAsk, read_time_ask
+from .value import Category, Intent, ParsedQuestion, Question, QuestionError, Span
+from .when import time_and_body
+
+__all__ = ["Category", "Intent", "ParsedQuestion", "Question", "QuestionError", "parse_question"]
 
 #: words asking where a thing used to be, in a memory of several visits
 _BEFORE = re.compile(r"\b(?:before|previously|used\s+to\s+be|originally|at\s+first|formerly)\b", re.IGNORECASE)
-
-
-class QuestionError(MetamemoryError):
-    """The question cannot be parsed at all (it is empty or not text)."""
-
-
-class Category(StrEnum):
-    """What a question is about: one thing (basic), a thing in relation to others (global), or the
-    place the asker is or things are seen together (local)."""
-
-    BASIC = "basic"
-    GLOBAL = "global"
-    LOCAL = "local"
-
-
-class Intent(StrEnum):
-    """The relation a question asks for, summarised (reports and the baselines read it)."""
-
-    FIND = "find"
-    NEAREST = "nearest"
-    ON_ROUTE = "on_route"
-    NEAR_LANDMARK = "near_landmark"
-    DIRECTION = "direction"
-    WHICH_PLACE = "which_place"
-    WHERE_AM_I = "where_am_i"
-
-
-#: a feature's place in the question: (start, end) character offsets into ``Question.normalised``
-Span = tuple[int, int]
-
-
-@dataclass(frozen=True)
-class Question:
-    """A question, parsed once (:func:`parse_question`): the one value every answering step reads.
-
-    Each feature it found has a ``confidence`` (0..1) and, where its words stand in the question as
-    written, a ``span`` (offsets into :attr:`normalised`); a target made of the parse's own words
-    ("place to sit") has none."""
-
-    text: str
-    category: Category
-    intent: Intent
-    target: str | None
-    at: tuple[float, float] | None = None
-    start: str | None = None
-    end: str | None = None
-    landmark: str | None = None
-    direction: str | None = None
-    things: list[str] = field(default_factory=list)
-    #: the question asks for the nearest one ("nearest", "closest", "nearby", "on my way")
-    nearest: bool = False
-    #: what the asker needs to do, when the question states a need ("sit down", "get water")
-    need: str | None = None
-    #: things that meet the need (bench, chair, sofa ...), searched beside the target
-    alternatives: list[str] = field(default_factory=list)
-    #: retrieval text: the target with the words that say where or which it is
-    query: str = ""
-    #: how sure the parse is of each feature it set (0..1)
-    confidence: dict[str, float] = field(default_factory=dict)
-    #: the kind of answer asked for (:class:`.kind.Kind`)
-    kind: Kind = POSITION
-    #: what the target is: a thing, a need met by things, or an event (:class:`.target.TargetKind`)
-    target_kind: TargetKind = TargetKind.FIND
-    #: the things the question sentence names, by its structure (:func:`.target.structural_targets`):
-    #: the candidates the memory grounds the target among (:meth:`RulePlanner.ground`)
-    phrases: list[str] = field(default_factory=list)
-    #: the things the question's other sentences name (its context: "My study buddy said 'the red
-    #: sofa'"), the candidates grounding falls back to after :attr:`phrases`
-    mentions: list[str] = field(default_factory=list)
-    #: the question asks where a thing used to be ("Where was the toolbox before?")
-    before: bool = False
-    #: the question as the parser read it (quotes, contractions, spacing normalised)
-    normalised: str = ""
-    #: where each feature stands in :attr:`normalised` (features whose words are not there: absent)
-    spans: dict[str, Span] = field(default_factory=dict)
-    #: what it says about time: stated clock, time phrases, event, stop (:class:`.when.TimeAsk`)
-    time: TimeAsk = field(default_factory=TimeAsk)
-
-    def summary(self) -> str:
-        """The parse in one sentence, as a hint for a model that reads the question itself."""
-        named = {
-            "target": self.target,
-            "stated position": list(self.at) if self.at is not None else None,
-            "landmark": self.landmark,
-            "route": [self.start, self.end] if self.end else None,
-            "direction": self.direction,
-            "nearest": self.nearest or None,
-            "need": self.need,
-            "things seen together": self.things or None,
-        }
-        shown = "; ".join(f"{k}: {v}" for k, v in named.items() if v)
-        return f"An offline parse of the question reads: {shown}." if shown else ""
-
-    def to_json(self) -> dict[str, Any]:
-        d = {k: v.value if isinstance(v, Enum) else v for k, v in asdict(self).items()}
-        d["at"] = list(self.at) if self.at is not None else None
-        d["spans"] = {k: list(v) for k, v in self.spans.items()}
-        d["time"] = self.time.to_json()
-        return d
-
-
-#: the former name of :class:`Question`
-ParsedQuestion = Question
 
 
 _NAMED_PLACE = re.compile(
@@ -246,42 +138,6 @@ def _spans(norm: str, features: dict[str, Any], at_span: Span | None) -> dict[st
     return out
 
 
-#: a quotation inside a sentence ("texted 'meet at the red sofa'"): read as a sentence of its own
-_QUOTED = re.compile(r"(?<![\w'])['\"](?P<said>[^'\"]{3,}?)['\"](?![\w'])")
-
-
-def _mentions(
-    asked: str, context: list[str], candidates: list[str], roles: list[str | None], places: Any
-) -> list[str]:
-    """The other things the question names, for grounding to fall back to: those its asking
-    sentence places ("meet my tutor by *the white car*"), then those its other sentences name
-    (quotations read on their own), less its candidates and target (``roles[0]``), and the places
-    it names or its other ``roles`` hold unless a colour makes them things ("the blue sofa")."""
-    # a place named is no thing to fall back to; a coloured one is a thing ("in the black fridge")
-    taken = {x.lower() for x in [*candidates, roles[0]] if x}
-    taken |= {x.lower() for x in roles[1:] if x and not _coloured(x)}
-    taken |= {m.text.lower() for m in places.mentions if not _coloured(m.text)}
-    out: list[str] = []
-    for sentence in [asked, *context]:
-        pieces = [m.group("said") for m in _QUOTED.finditer(sentence)] + [_QUOTED.sub(",", sentence)]
-        for piece in pieces:
-            found = structural_targets(piece, located_too=True)
-            out += [t for t in found if t.lower() not in taken and not names_place(t) and t not in out]
-    return out
-
-
-def _coordinated(sentence: str) -> list[str]:
-    """The things a sentence lists ("a red ball, a bench and a bin"): its things, when it names two
-    or more joined by a comma or "and" (one thing seen "at some point" is no list)."""
-    things = [t for t in structural_targets(sentence, located_too=True) if not names_place(t)]
-    joined = re.search(r",|\band\b|&", sentence) is not None
-    return things if len(things) >= 2 and joined else []
-
-
-def _coloured(text: str) -> bool:
-    return any(colour(w.lower()) for w in text.split(" "))
-
-
 def _specific(phrase: str) -> bool:
     return bool(COLOURS & set(tokens(phrase))) or " with " in phrase or any(ch.isdigit() for ch in phrase)
 
@@ -304,31 +160,6 @@ _STANDS = re.compile(
 )
 
 
-def _time_and_body(text: str) -> tuple[Kind, str, TimeAsk]:
-    """(the kind the question's leads ask for, the text the parser reads, its time features).
-
-    The stated clock is cut first. A position question is read with the time phrases of its asking
-    sentence cut out when they narrow the window ("Where was the toolbox this morning?"; a phrase in
-    another sentence stays: "I have a meeting at 3 pm."); a time, duration or yes/no question with
-    all of its time phrases cut, a time or duration question with its asking clause in "where ..."
-    form (:func:`.kind.position_form`: "When did I last see the red toolbox?" is read as "where did I
-    last see the red toolbox?"; the event it names is read from that form for every kind)."""
-    stated = stated_times(text)
-    kind, sentence = question_sentence(text)
-    body = normalise(stated.text)
-    if kind == POSITION:
-        phrases = read_times(sentence)
-        if phrases.windowed and sentence in body:
-            body = body.replace(sentence, phrases.text)
-        return kind, body, read_time_ask(stated, phrases, body, sentence)
-    phrases = read_times(body)
-    where = normalise(position_form(phrases.text))
-    # "how long was I in the Library?" names its thing once asked as "where was I in the Library?";
-    # a yes/no question names it as it stands ("Do you recall seeing a blue backpack?")
-    body = where if kind in (TIME, DURATION) else normalise(phrases.text)
-    return kind, body, read_time_ask(stated, phrases, where, question_sentence(phrases.text)[1])
-
-
 def parse_question(text: str) -> Question:
     """Parse a location question into its features (see the module docs)."""
     if not isinstance(text, str):
@@ -338,7 +169,7 @@ def parse_question(text: str) -> Question:
     norm = normalise(text)
     if not strip_punct(norm):
         raise QuestionError("question is empty; ask e.g. 'Where is the nearest vending machine?'")
-    asked_kind, body, time = _time_and_body(text)
+    asked_kind, body, time = time_and_body(text)
     letters = [c for c in body if c.isalpha()]
     work = body.lower() if len(letters) > 3 and all(c.isupper() for c in letters) else body
     at, work, stated = extract_position(work)
@@ -393,12 +224,12 @@ def parse_question(text: str) -> Question:
         confidence["things"] = 0.8
         return result("local", "which_place", "place with " + join(listed), things=listed)
     if asks_for_place(parts[asked_at]):  # "Looking at a red ball and a bench, what part of campus is this?"
-        named = [t for p in parts for t in _coordinated(p)]
+        named = [t for p in parts for t in coordinated(p)]
         named = [t for t in dict.fromkeys(named) if head_of(t) not in PLACE_NOUNS and not vague(Target(t))]
         if len(named) >= 2:
             confidence["things"] = 0.7
             return result("local", "which_place", "place with " + join(named), things=named)
-    qi = pick_question(parts)
+    qi = asked_at
     q, context = parts[qi], parts[:qi] + parts[qi + 1 :]
     named_places = read_places(q, context)  # the places named, by the words that govern them
     q = _STANDS.sub(r"where was \1", q)  # "where did the ball stand?": the verb is not the thing
@@ -526,7 +357,8 @@ def parse_question(text: str) -> Question:
         query=query,
         target_kind=TargetKind(found.kind),
         phrases=candidates,
-        mentions=_mentions(
-            parts[qi], [p for i, p in enumerate(parts) if i != qi], candidates, [found.text, start, sp.landmark], named_places
+        mentions=mentions(
+            parts[qi], [p for i, p in enumerate(parts) if i != qi], candidates, found.text, [start, sp.landmark],
+            named_places,
         ),
     )

@@ -48,9 +48,7 @@ def _named_thing(text: str, head: str) -> tuple[str, str] | None:
         return None
     if low in PLACE_WORDS and text.lower() != low:  # "Room 224", "the Gym Storage room": a named place
         return text, low
-    if low in PEOPLE or low in BODY_WORDS or low in TIME_WORDS or low in PRONOUNS or low in ABSTRACT:
-        return None
-    if low in PLACE_WORDS:
+    if low in PEOPLE or low in BODY_WORDS or low in TIME_WORDS or low in PRONOUNS or low in ABSTRACT or low in PLACE_WORDS:
         return None
     if (low in STOP_WORDS and text.lower() == low) or colour(low) or not any(c.isalpha() for c in low):
         return None  # ("trash can": a compound whose head is also a closed word is a thing)

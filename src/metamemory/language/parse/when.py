@@ -20,7 +20,9 @@ from enum import StrEnum
 from typing import Any
 
 from ..chunk import noun_phrase
-from ..timeref import Stated, TimePhrases
+from ..timeref import Stated, TimePhrases, read_times, stated_times
+from ..words import normalise
+from .kind import DURATION, POSITION, TIME, Kind, position_form, question_sentence
 from .target import event_object
 
 F = re.IGNORECASE
@@ -163,3 +165,27 @@ def read_time_ask(stated: Stated, phrases: TimePhrases, asked: str, sentence: st
         stop=stop_of(sentence),
     )
 
+
+def time_and_body(text: str) -> tuple[Kind, str, TimeAsk]:
+    """(the kind the question's leads ask for, the text the parser reads, its time features).
+
+    The stated clock is cut first. A position question is read with the time phrases of its asking
+    sentence cut out when they narrow the window ("Where was the toolbox this morning?"; a phrase in
+    another sentence stays: "I have a meeting at 3 pm."); a time, duration or yes/no question with
+    all of its time phrases cut, a time or duration question with its asking clause in "where ..."
+    form (:func:`.kind.position_form`: "When did I last see the red toolbox?" is read as "where did I
+    last see the red toolbox?"; the event it names is read from that form for every kind)."""
+    stated = stated_times(text)
+    kind, sentence = question_sentence(text)
+    body = normalise(stated.text)
+    if kind == POSITION:
+        phrases = read_times(sentence)
+        if phrases.windowed and sentence in body:
+            body = body.replace(sentence, phrases.text)
+        return kind, body, read_time_ask(stated, phrases, body, sentence)
+    phrases = read_times(body)
+    where = normalise(position_form(phrases.text))
+    # "how long was I in the Library?" names its thing once asked as "where was I in the Library?";
+    # a yes/no question names it as it stands ("Do you recall seeing a blue backpack?")
+    body = where if kind in (TIME, DURATION) else normalise(phrases.text)
+    return kind, body, read_time_ask(stated, phrases, where, question_sentence(phrases.text)[1])
