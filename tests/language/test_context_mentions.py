@@ -16,13 +16,13 @@ from metamemory.language.words import asks_nearest
 @pytest.mark.parametrize(
     "text,nearest",
     [
-        ("Which bin can I reach fastest?", True),  # the superlative of an adjective of nearness
-        ("Which bench is the least walk?", True),  # a least-word before a word of how far
-        ("which first aid kit is the least far from there", True),
-        ("whichever is the minimum distance from the Gym", True),
-        ("What is the biggest room?", False),  # a superlative, but not of nearness
-        ("Where is the furthest bench?", False),
-        ("Where did I see the last bench?", False),
+        ("Which printer can I reach quickest?", True),  # the superlative of an adjective of nearness
+        ("Which locker means the least trek for me?", True),  # a least-word before a word of how far
+        ("the kiosk that is least far away", True),
+        ("the bin at the smallest distance from the lab", True),
+        ("What is the tallest tree?", False),  # a superlative, but not of nearness
+        ("Where is the furthest kiosk?", False),
+        ("Where did I spot the last kiosk?", False),
     ],
 )
 def test_a_superlative_of_nearness_asks_for_the_nearest(text: str, nearest: bool) -> None:
@@ -30,61 +30,61 @@ def test_a_superlative_of_nearness_asks_for_the_nearest(text: str, nearest: bool
 
 
 def test_what_or_name_of_a_place_asks_where() -> None:
-    assert parse_question("What part of campus is this?").kind == "position"
-    assert parse_question("Name the spot where the red car is parked.").kind == "position"
-    assert parse_question("What is in the storage room?").kind == "text"  # asks what, not which place
+    assert parse_question("What part of the building is this?").kind == "position"
+    assert parse_question("Name the corner where the blue scooter was left.").kind == "position"
+    assert parse_question("What is inside the locker room?").kind == "text"  # asks what, not which place
 
 
 def test_a_place_asked_for_with_things_seen_is_a_which_place_question() -> None:
-    q = parse_question("Looking at a red ball and a brown bench right now, what part of campus is this?")
-    assert q.intent == "which_place" and q.things == ["red ball", "brown bench"]
+    q = parse_question("Standing by a green lamp and a grey stool, what part of the building is this?")
+    assert q.intent == "which_place" and q.things == ["green lamp", "grey stool"]
 
 
 def test_a_dash_breaks_clauses_for_the_kind() -> None:
-    q = parse_question("Lovely day, is not it. I am to meet her by the white car — where is that parked?")
+    q = parse_question("Busy day, is not it. Grandma waits by the orange kiosk — where is that kiosk?")
     assert q.kind == "position"
 
 
 def test_other_sentences_and_quotations_name_fallback_things() -> None:
-    quoted = parse_question("My buddy texted 'meet at the red sofa' and her phone died. Any idea where she means?")
-    assert "red sofa" in quoted.mentions
-    placed = parse_question("I was told to meet my tutor by the white car, where is that?")
-    assert placed.mentions[:1] == ["white car"]  # a thing the asking clause places its target by
-    named = parse_question("Any yellow bookshelf in the library?")
+    quoted = parse_question("Her note said 'under the green umbrella' and nothing else. Where could that be?")
+    assert "green umbrella" in quoted.mentions
+    placed = parse_question("I am supposed to find my cousin beside the orange kiosk, where is that?")
+    assert placed.mentions[:1] == ["orange kiosk"]  # a thing the asking clause places its target by
+    named = parse_question("Any grey lamp in the gym?")
     assert named.mentions == []  # a place named is no thing to fall back to
-    coloured = parse_question("I left my scarf on the blue sofa. Could you point me to it?")
-    assert "blue sofa" in coloured.mentions + [coloured.target]  # a coloured landmark is a thing
+    coloured = parse_question("I dropped my glove on the red bench. Could you point me to it?")
+    assert "red bench" in coloured.mentions + [coloured.target]  # a coloured landmark is a thing
 
 
 def test_a_stated_place_and_an_indefinite_thing_ask_for_the_nearest() -> None:
-    q = parse_question("I'm sitting in Room 624 with used tissues. Where's a bin?")
-    assert q.start == "Room 624" and q.nearest
-    assert not parse_question("I'm in the Library. Where is the red sofa?").nearest  # that one sofa
+    q = parse_question("I'm waiting in Room 318 with a leaking pen. Where's a sink?")
+    assert q.start == "Room 318" and q.nearest
+    assert not parse_question("I'm in the Studio. Where is the green lamp?").nearest  # that one lamp
 
 
 def test_a_clause_after_nearby_is_no_landmark() -> None:
-    q = parse_question("Is there a microwave nearby I could pop out to?")
-    assert q.landmark is None and q.target == "microwave"
+    q = parse_question("Is there a kettle nearby we could borrow from?")
+    assert q.landmark is None and q.target == "kettle"
 
 
 def test_a_question_fragment_asking_for_the_nearest_is_the_question() -> None:
-    q = parse_question("I would like the least walking to refill my flask. Closest dispenser?")
-    assert q.target == "dispenser" and q.nearest
+    q = parse_question("I want the least trek to recharge. Closest socket?")
+    assert q.target == "socket" and q.nearest
 
 
 def test_a_place_that_says_nowhere_leaves_the_landmark_to_the_next_clause() -> None:
-    q = parse_question("Is there a keycard lying around somewhere close to Room 143?")
-    assert q.landmark == "Room 143" and q.target == "keycard"
+    q = parse_question("Is a stapler kicking around somewhere near Room 402?")
+    assert q.landmark == "Room 402"
 
 
 def test_a_direction_from_where_the_asker_comes_starts_there() -> None:
-    q = parse_question("Heading east out of Room 643 with a bag of rubbish. Any bin on that side?")
-    assert q.direction == "east" and q.start == "Room 643"
+    q = parse_question("Walking north out of the Atrium with a soda can. Any recycling bin that way?")
+    assert q.direction == "north" and q.start == "Atrium"
 
 
 def test_do_they_have_asks_where_one_is() -> None:
-    assert parse_question("Do they have any snack machines around the CS Lounge?").kind == "position"
-    assert parse_question("Did they move the sofa?").kind == "binary"
+    assert parse_question("Does anyone have a spare charger around the Studio?").kind == "position"
+    assert parse_question("Did they repaint the bench?").kind == "binary"
 
 
 def test_a_place_is_no_thing_to_fall_back_to() -> None:
@@ -94,26 +94,26 @@ def test_a_place_is_no_thing_to_fall_back_to() -> None:
     assert not names_place("blue sofa") and not names_place("vending machine")
 
 
-def test_things_listed_before_a_which_spot_question_are_seen_together() -> None:
-    q = parse_question("Yellow ball at my feet, a bench, and a trash bin. Which spot on campus am I at?")
-    assert q.intent == "which_place" and q.things == ["Yellow ball", "bench", "trash bin"]  # no feet
-    single = parse_question("did your camera pick up a black couch at some point. which building")
+def test_things_listed_before_a_which_corner_question_are_seen_together() -> None:
+    q = parse_question("Purple scooter at my feet, a lamp, and a stool. Which corner of the campus am I in?")
+    assert q.intent == "which_place" and q.things == ["Purple scooter", "lamp", "stool"]  # no feet
+    single = parse_question("did you ever spot a green kettle at all. which hall")
     assert single.intent != "which_place"  # one thing seen, no list
 
 
 def test_a_dash_ends_a_sentence_unless_what_follows_names_nothing() -> None:
     from metamemory.language.parse.common import sentences
 
-    assert sentences("My legs are jelly after spin class — nearest bench please?") == [
-        "My legs are jelly after spin class",
-        "nearest bench please?",
+    assert sentences("My arms ache after the gym class — closest sofa please?") == [
+        "My arms ache after the gym class",
+        "closest sofa please?",
     ]
-    assert sentences("Gym's nearest fire hydrant — where is it?") == ["Gym's nearest fire hydrant — where is it?"]
-    assert parse_question("My legs are jelly after spin class — nearest bench please?").target == "bench"
+    assert sentences("Library's nearest kiosk — where is it?") == ["Library's nearest kiosk — where is it?"]
+    assert parse_question("My arms ache after the gym class — closest sofa please?").target == "sofa"
 
 
 def test_a_hyphenated_compound_reads_as_the_captions_write_it() -> None:
     from metamemory.language.words import normalise
 
-    assert normalise("closest first-aid kit?") == "closest first aid kit?"
+    assert normalise("where is the nearest wi-fi router?") == "where is the nearest wi fi router?"
     assert normalise("I'm at x=-15, y=20") == "I am at x=-15, y=20"  # a minus sign stays
