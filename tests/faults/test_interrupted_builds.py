@@ -53,12 +53,20 @@ def test_a_store_lost_after_a_killed_build_is_named_not_answered_from_empty(tmp_
     assert killed.returncode == 9, killed.stderr
     entry = next(iter(json.loads((mem / META_FILE).read_text())["recordings"].values()))
     assert entry["segments_progress"] == 32 and "segments_stored" not in entry
-    # the store is there: answers come, and the command says the build did not finish
-    asked = subprocess.run(
-        [sys.executable, "-m", "metamemory", "-q", "ask", "where is the red vending machine?", "--memory", str(mem),
-         "--embedder", "fake:hash-8", "--json"],
-        capture_output=True, text=True, timeout=120, env=dict(os.environ), cwd=tmp_path,
-    )  # fmt: skip
+    # the store is there: answers come, and the command says the build did not finish. The killed
+    # build's Milvus Lite server may hold the file a moment longer on a loaded machine (CI failed
+    # once with an empty stdout): a store still open elsewhere is waited for, briefly
+    deadline = time.monotonic() + 20.0
+    while True:
+        asked = subprocess.run(
+            [sys.executable, "-m", "metamemory", "-q", "ask", "where is the red vending machine?", "--memory",
+             str(mem), "--embedder", "fake:hash-8", "--json"],
+            capture_output=True, text=True, timeout=120, env=dict(os.environ), cwd=tmp_path,
+        )  # fmt: skip
+        if "open in another process" not in asked.stderr or time.monotonic() > deadline:
+            break
+        time.sleep(0.5)
+    assert asked.returncode == 0, asked.stderr
     assert json.loads(asked.stdout)["answer"] == {"x": 10.0, "y": 0.0}
     assert "stopped after storing 32 segments" in asked.stderr and "re-run `metamemory build" in asked.stderr
     (mem / "milvus.db").unlink()
