@@ -391,7 +391,7 @@ def test_tags_come_from_the_documented_vocabulary(suite):
     assert all(q.kind not in q.tags for q in suite.questions), "a primary kind repeated as a tag"
 
 
-@pytest.mark.parametrize("name", [f"dev_fresh{n}.json" for n in ("", "2", "3", "4", "5", "6")])
+@pytest.mark.parametrize("name", [f"dev_fresh{n}.json" for n in ("", "2", "3", "4", "5", "6", "7")])
 def test_the_fresh_dev_sets_load_and_every_truth_holds_in_its_world(name):
     """The blind dev sets beside the suite (tuning data, like the dev half): valid files whose
     truths resolve and whose bases hold in their worlds."""
