@@ -51,3 +51,15 @@ def test_without_rospy_the_node_says_how_to_get_it(tmp_path):
     done = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 2 and "needs rospy: apt-get install python3-rospy" in done.stderr
     assert not (tmp_path / "m").exists()  # nothing was created
+
+
+def test_the_served_bridge_uses_only_the_servers_client():
+    code = (
+        "import json, sys\nimport metamemory.robot.served, metamemory.robot.node\n"
+        "print(json.dumps(sorted(m for m in sys.modules if m.startswith('metamemory.serve'))))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert set(json.loads(done.stdout.strip().splitlines()[-1])) <= {
+        "metamemory.serve", "metamemory.serve.client", "metamemory.serve.security"
+    }

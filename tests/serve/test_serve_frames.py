@@ -281,3 +281,33 @@ def test_spooled_frames_survive_kill_9_of_a_real_server(tmp_path):
                 raise
             time.sleep(0.5)
     assert inbox(mem) == []
+
+
+def test_a_segment_part_stores_the_upload_as_that_segment_once_and_refuses_other_bins(
+    frame_service, hand_memory
+):
+    """A robot bridge's upload: stored as <recording>-<index> whatever frames it holds, so the same
+    bin sent again from other frames (a restarted bridge) is not stored twice."""
+    before = hand_memory.store.count()
+    data, files = upload(n=3, t0=5006.0)  # three frames of bin 2 of a recording starting at t=5000
+    segment = {"recording": "Rover 1", "index": 2, "origin": 5000.0, "start_time": 5004.5}
+    with make_client(frame_service) as client:
+        reply = client.post("/v1/segments", data={**data, "segment": json.dumps(segment)}, files=files)
+        assert reply.status_code == 202, reply.text
+        assert frame_service.wait_for_frames(CAPTION_TIMEOUT)
+        stored = client.get("/v1/memories/rover-1-000002").json()
+        assert stored["recording_id"] == "rover-1" and stored["start_time"] == 5004.5
+        assert hand_memory.store.count() == before + 1
+        state = client.get("/v1/recordings/rover-1").json()
+        assert state["origin"] == 5000.0 and state["format"] == "live" and state["segments_stored"] == 1
+        again_data, again_files = upload(n=2, t0=5007.0)  # the same bin, other frames
+        again = {**again_data, "segment": json.dumps({**segment, "start_time": 5007.0})}
+        assert client.post("/v1/segments", data=again, files=again_files).status_code == 202
+        assert frame_service.wait_for_frames(CAPTION_TIMEOUT)
+        assert hand_memory.store.count() == before + 1
+        assert client.get("/v1/memories/rover-1-000002").json()["start_time"] == 5004.5
+        moved = {**data, "segment": json.dumps({**segment, "origin": 5001.0})}
+        assert_error(client.post("/v1/segments", data=moved, files=files), 409, "origin_mismatch")
+        late = {**data, "segment": json.dumps({**segment, "start_time": 5006.5})}
+        assert_error(client.post("/v1/segments", data=late, files=files), 422, "invalid_request")
+        assert client.get("/v1/recordings/nobody").json()["origin"] is None

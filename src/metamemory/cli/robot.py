@@ -18,6 +18,7 @@ examples:
   metamemory ros1 --memory mem --vlm openai:gpt-4o --image-topic /camera/rgb/image_raw --pose-topic /odom
   metamemory ros1 --memory mem --vlm ollama:qwen2.5vl:7b --pose-source pose_with_covariance --pose-topic /amcl_pose
   metamemory ros2 --memory mem --vlm openai:gpt-4o --pose-source tf      # map -> base_link from /tf
+  metamemory ros1 --server http://10.0.0.5:8765 --token-file token         # a served memory stores and answers
   rostopic pub -1 /metamemory/question std_msgs/String "data: 'Where is the fire extinguisher?'"
 """
 
@@ -57,8 +58,17 @@ def _add(sub: argparse._SubParsersAction, middleware: str) -> None:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--memory", required=True, help="memory directory (created when new)")
-    p.add_argument("--vlm", help="VLM that captions the camera's segments, e.g. openai:gpt-4o (required)")
+    p.add_argument("--memory", help="memory directory (created when new); or --server")
+    p.add_argument(
+        "--server", metavar="URL",
+        help="store into (and ask) a running `metamemory serve --vlm ...` instead, e.g. http://127.0.0.1:8765: "
+        "the node cuts the segments, the server captions and stores them",
+    )  # fmt: skip
+    p.add_argument(
+        "--token-file", metavar="FILE",
+        help="with --server: file holding the server's bearer token (default: $METAMEMORY_TOKEN)",
+    )  # fmt: skip
+    p.add_argument("--vlm", help="VLM that captions the camera's segments, e.g. openai:gpt-4o (required with --memory)")
     p.add_argument("--llm", help="agent LLM (default: none -> the offline rule planner)")
     p.add_argument("--node-name", default="metamemory", help="the node's name (default metamemory)")
     p.add_argument(
@@ -106,16 +116,45 @@ def cmd_bag(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_target(args: argparse.Namespace) -> str | None:
+    """The server's token with --server (None without); a clear error for a wrong combination."""
+    from ..errors import MetamemoryError
+
+    if (args.memory is None) == (args.server is None):
+        raise MetamemoryError(
+            f"{args.middleware} needs --memory DIR (a memory on this machine) or --server URL (a running "
+            "`metamemory serve --vlm ...`), one of the two"
+        )
+    if args.server is None:
+        if args.token_file is not None:
+            raise MetamemoryError("--token-file is for --server; a local --memory needs no token")
+        return None
+    local = [f for f, v in (("--vlm", args.vlm), ("--llm", args.llm), ("--sim-recording", args.sim_recording)) if v]
+    if local:
+        raise MetamemoryError(
+            f"{', '.join(local)} cannot be used with --server: the server captions and answers with the "
+            "models it was started with (`metamemory serve --memory DIR --vlm ...`); drop them"
+        )
+    from ..serve.client import RemoteMemory
+    from ..serve.security import client_token
+
+    RemoteMemory(args.server)  # a malformed URL is refused before the node starts
+    return client_token(args.token_file)
+
+
 def cmd_robot(args: argparse.Namespace) -> int:
-    from ..robot.node import merged_settings, open_bridge
+    from ..robot.node import merged_settings, open_bridge, open_served_bridge
     from ..robot.settings import BridgeSettings
 
+    token = _check_target(args)
     models = backend_settings(args, vlm=args.vlm, llm=args.llm)
     names = list(BridgeSettings().names())
     flags = {n: getattr(args, n) for n in names}
 
     def factory(read_params):  # the node's parameters are known once it is up
         settings = merged_settings(flags, read_params(names), args.middleware)
+        if args.server is not None:
+            return open_served_bridge(args.server, token, settings)
         return open_bridge(
             args.memory,
             settings,

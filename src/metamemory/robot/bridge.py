@@ -1,6 +1,8 @@
 """The bridge between a robot and its memory, with no middleware in it.
 
-A :class:`Bridge` owns one opened :class:`~metamemory.memory.Memory` while the robot drives:
+A :class:`Bridge` owns one opened :class:`~metamemory.memory.Memory` while the robot drives (or,
+built with ``server=``, a :class:`~metamemory.serve.client.RemoteMemory`: a running ``metamemory
+serve`` stores, captions and answers, see :mod:`.served`):
 
 - **remembering**: images and poses go in (:meth:`on_image`, :meth:`on_pose`,
   :meth:`on_transform`, :meth:`on_depth`, :meth:`on_camera_info`: plain values, see
@@ -41,6 +43,8 @@ if TYPE_CHECKING:
     from ..backends.base import LLM, VLM
     from ..building.pipeline import BuildStats
     from ..memory import Memory
+    from ..serve.client import RemoteMemory
+    from .served import ServedWriter
 
 log = logging.getLogger("metamemory.robot")
 
@@ -60,20 +64,24 @@ class Bridge:
 
     def __init__(
         self,
-        memory: Memory,
-        vlm: VLM,
+        memory: Memory | None,
+        vlm: VLM | None,
         *,
         llm: LLM | None = None,
         settings: BridgeSettings | None = None,
         publish: Callable[[Actions], None] | None = None,
+        server: RemoteMemory | None = None,
     ) -> None:
-        if vlm is None:
+        if server is not None and (memory is not None or vlm is not None or llm is not None):
+            raise MetamemoryError(
+                "a bridge to a server stores and answers there (the server captions with its own "
+                "--vlm and plans with its own --llm): leave --memory, --vlm and --llm out with --server"
+            )
+        if server is None and (memory is None or vlm is None):
             raise MetamemoryError(
                 "the robot bridge captions what the camera sees and needs a VLM: pass --vlm "
-                "(e.g. openai:gpt-4o, ollama:qwen2.5vl:7b)"
+                "(e.g. openai:gpt-4o, ollama:qwen2.5vl:7b), or store into a server with --server URL"
             )
-        from ..serve.service import MemoryService
-
         self.settings = s = settings or BridgeSettings()
         self.memory, self.vlm = memory, vlm
         self.publish = publish
@@ -82,25 +90,53 @@ class Bridge:
         )
         self.tf = TransformTree(s.map_frame, s.base_frame)
         rid = recording_name(s.recording)
-        origin = memory.recordings().get(rid, {}).get("origin")
+        origin = None if memory is None else memory.recordings().get(rid, {}).get("origin")
         self.live = LiveRecording(rid, self.poses, origin=origin, frame_rate=s.frame_rate, quiet=s.quiet)
-        self.service = MemoryService(memory, vlm=vlm, llm=llm, workers=1, caption_worker=False)
+        self.served: ServedWriter | None = None
+        self.service: Any
+        if server is not None:  # questions go to the server too: one served memory for the robot
+            from .served import ServedWriter
+
+            self.served = ServedWriter(server, self.live)
+            self.service = server
+        else:
+            from ..serve.service import MemoryService
+
+            self.service = MemoryService(memory, vlm=vlm, llm=llm, workers=1, caption_worker=False)  # type: ignore[arg-type]
         self._asks = ThreadPoolExecutor(max_workers=1, thread_name_prefix="metamemory-robot-ask")
         self._writer = threading.Thread(target=self._write, name="metamemory-robot-write", daemon=True)
         self._lock = threading.Lock()
-        self.error: BaseException | None = None
+        self._error: BaseException | None = None
         self.build_stats: BuildStats | None = None
-        #: seconds from a segment's last frame arriving to the segment being stored
-        self.store_latency: list[float] = []
+        self._store_latency: list[float] = []
         #: seconds from a question arriving to its actions being published
         self.answer_latency: list[float] = []
-        self.segments_stored = 0
+        self._segments_stored = 0
         self.poor_poses = 0
+
+    @property
+    def error(self) -> BaseException | None:
+        """Why the writer stopped (the node then stops), None while it runs."""
+        return self.served.error if self.served is not None else self._error
+
+    @property
+    def segments_stored(self) -> int:
+        """Segments in the store (with a server: acknowledged by it, spooled there)."""
+        return self.served.segments_stored if self.served is not None else self._segments_stored
+
+    @property
+    def store_latency(self) -> list[float]:
+        """Seconds from a segment's last frame arriving to the segment being stored (acknowledged)."""
+        return self.served.store_latency if self.served is not None else self._store_latency
 
     # ---- lifetime --------------------------------------------------------------------------
 
     def start(self) -> Bridge:
-        self.segments_stored = self.memory.store.count()
+        if self.served is not None:
+            self.served.start()
+            return self
+        assert self.memory is not None
+        self._segments_stored = self.memory.store.count()
         self._writer.start()
         return self
 
@@ -115,7 +151,7 @@ class Bridge:
             if not self.live.closed:  # it stopped early: the VLM failed segment after segment
                 raise MetamemoryError(stats.failure_message(self.live.id) or "the build stopped")
         except BaseException as exc:  # the node reports it and stops (a respawn resumes the recording)
-            self.error = exc
+            self._error = exc
             log.error("storing the drive failed, the node stops: %s", exc)
 
     def _stored(self, n: int | None) -> None:
@@ -124,21 +160,25 @@ class Bridge:
         seen = self.live.last_segment
         if n is None or seen is None:
             return
+        assert self.memory is not None
         with self._lock:
             count = self.memory.store.count()
-            if count > self.segments_stored:
-                self.store_latency.append(time.monotonic() - seen[1])
-            self.segments_stored = count
+            if count > self._segments_stored:
+                self._store_latency.append(time.monotonic() - seen[1])
+            self._segments_stored = count
 
     def close(self, timeout: float = CLOSE_TIMEOUT) -> None:
         """Complete the segment in progress, store it, finish the recording, stop answering."""
         self.live.close()
-        if self._writer.is_alive():
+        if self.served is not None:
+            self.served.close(timeout)
+        elif self._writer.is_alive():
             self._writer.join(timeout)
             if self._writer.is_alive():
                 log.warning("the last segment was not stored within %.0f s; it is lost", timeout)
         self._asks.shutdown(wait=True, cancel_futures=True)
-        self.service.close()
+        if self.served is None:
+            self.service.close()
 
     def __enter__(self) -> Bridge:
         return self.start()
@@ -210,6 +250,7 @@ class Bridge:
             "store_latency_max_s": round(max(self.store_latency), 4) if self.store_latency else None,
             "answer_latency_s": mean(self.answer_latency),
             "error": None if self.error is None else str(self.error),
+            **({} if self.served is None else self.served.status()),
         }
 
 

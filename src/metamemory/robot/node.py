@@ -65,6 +65,15 @@ def open_bridge(
     return bridge
 
 
+def open_served_bridge(url: str, token: str | None, settings: BridgeSettings) -> Bridge:
+    """The bridge into the memory a running ``metamemory serve`` at ``url`` serves: segments are
+    cut here and stored, captioned and asked there (:mod:`.served`); nothing else is opened."""
+    from ..serve.client import RemoteMemory
+    from .bridge import Bridge
+
+    return Bridge(None, None, settings=settings, server=RemoteMemory(url, token))
+
+
 @contextmanager
 def _stop_signals_ignored() -> Iterator[None]:
     """SIGINT and SIGTERM ignored meanwhile: a child process started now (Milvus Lite's server)
@@ -101,8 +110,9 @@ def spin(bridge: Bridge, running: Callable[[], bool], status: Callable[[str], No
         log.info("stopping: storing the segment in progress")
         bridge.close()
         status(json.dumps(bridge.status()))
-        bridge.memory.close()
+        if bridge.memory is not None:
+            bridge.memory.close()
     return 1 if bridge.error is not None else 0
 
 
-__all__ = ["STATUS_SECONDS", "merged_settings", "open_bridge", "spin"]
+__all__ = ["STATUS_SECONDS", "merged_settings", "open_bridge", "open_served_bridge", "spin"]

@@ -46,11 +46,12 @@ from ..redact import scrub
 from ..validate import InvalidValueError, check_point
 from . import queries
 from .errors import InvalidRequestError, ServiceError, document_errors
-from .frames import MAX_FRAMES_PER_UPLOAD, POSES_PART
+from .frames import MAX_RECORDING_CHARS
 from .guards import MAX_BODY_BYTES, BearerAuth, BodyLimit, CatchAll
 from .ingest import unwrap
 from .origin import RequestOrigin, WriteType
 from .service import MAX_QUESTION_CHARS, MemoryService
+from .upload import SEGMENTS_BODY, read_frames
 
 log = logging.getLogger("metamemory.serve")
 
@@ -283,41 +284,7 @@ def create_app(
         f"{API_PREFIX}/segments",
         tags=["memories"],
         responses={202: {"description": "frames and poses spooled durably; captioned in the background"}},
-        openapi_extra={
-            "requestBody": {
-                "required": True,
-                "content": {
-                    "application/json": {
-                        "schema": {},
-                        "example": [
-                            {
-                                "caption": "a red fire extinguisher on the wall",
-                                "time": 1700000012.5,
-                                "position": [3.2, -1.0],
-                            }
-                        ],
-                    },
-                    "multipart/form-data": {
-                        "schema": {
-                            "type": "object",
-                            "required": ["poses"],
-                            "properties": {
-                                "poses": {
-                                    "type": "string",
-                                    "description": 'a JSON list of {"time", "position": [x, y(, z)], "yaw"?} '
-                                    "or odometry.txt text (timestamp x y z [yaw | qx qy qz qw] per line)",
-                                },
-                                "frame": {
-                                    "type": "array",
-                                    "items": {"type": "string", "format": "binary"},
-                                    "description": "PNG/JPEG frames, each file named <unix-timestamp>.png|jpg",
-                                },
-                            },
-                        }
-                    },
-                },
-            }
-        },
+        openapi_extra=SEGMENTS_BODY,
     )
     async def segments(request: Request) -> Any:
         """Append segments. As JSON: captioned, positioned segments as in a captions file (at most
@@ -345,44 +312,21 @@ def create_app(
         return await asyncio.to_thread(service.add_segments, unwrap(body))
 
     async def _post_frames(request: Request) -> JSONResponse:
-        from starlette.datastructures import UploadFile
-
-        boundary = request.headers.get("content-type", "").partition("boundary=")[2].split(";")[0].strip('" ')
-        if not boundary or not (await request.body()).rstrip().endswith(f"--{boundary}--".encode("latin-1")):
-            # a body cut short (client gone, proxy limit) would give a form of the parts it got
-            detail = "the multipart body is incomplete (no closing boundary): send the whole upload again"
-            return JSON(error_body("invalid_multipart", detail, "body"), 400)
+        poses, images, segment, form = await read_frames(request)
         try:
-            form = await request.form(max_files=MAX_FRAMES_PER_UPLOAD + 1, max_fields=100)
-        except Exception as exc:  # a malformed multipart body (python-multipart / starlette errors)
-            raise InvalidRequestError(f"the multipart body cannot be read: {exc}", field="body") from None
-        try:
-            poses: str | None = None
-            images: list[tuple[str, str | None, bytes]] = []
-            for name, value in form.multi_items():
-                if name == POSES_PART:
-                    if poses is not None:
-                        raise InvalidRequestError("send one 'poses' part", field="poses")
-                    data = await value.read() if isinstance(value, UploadFile) else value.encode("utf-8")
-                    try:
-                        poses = data.decode("utf-8")
-                    except UnicodeDecodeError:
-                        raise InvalidRequestError("field 'poses' is not UTF-8 text", field="poses") from None
-                elif isinstance(value, UploadFile):
-                    images.append((name, value.filename, await value.read()))
-                else:
-                    raise InvalidRequestError(
-                        f"unknown text part {name!r}; an upload has a 'poses' part and image files",
-                        field=name[:40],
-                    )
-            if poses is None:
-                raise InvalidRequestError(
-                    "no 'poses' part: send the frames' poses (JSON list or odometry.txt text)", field="poses"
-                )
-            reply = await asyncio.to_thread(service.add_frames, poses, images)
+            reply = await asyncio.to_thread(service.add_frames, poses, images, segment)
         finally:
             await form.close()
         return JSON(reply, 202)
+
+    @app.get(f"{API_PREFIX}/recordings/{{recording_id}}", tags=["memories"])
+    def recording(
+        recording_id: Annotated[str, Path(description="a recording's name", max_length=MAX_RECORDING_CHARS)],
+    ) -> dict[str, Any]:
+        """Where a recording's time bins start (``origin``, null for a new one), its stored segments,
+        and the memory's ``segment_seconds`` and ``consolidate``: what a robot bridge that posts its
+        own segments needs to continue the same bins after a restart."""
+        return service.recording(recording_id)
 
     @app.get(f"{API_PREFIX}/status", tags=["service"])
     def status() -> dict[str, Any]:

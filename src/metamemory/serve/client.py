@@ -8,9 +8,11 @@ prints a local answer.
 
 from __future__ import annotations
 
+import http.client
 import json
 import urllib.error
 import urllib.request
+import uuid
 from types import SimpleNamespace
 from typing import Any
 from urllib.parse import quote, urlsplit
@@ -30,6 +32,11 @@ class RemoteError(MetamemoryError):
         self.code = code
 
 
+class UnreachableError(MetamemoryError):
+    """The server could not be reached or did not answer (down, restarting, a lost reply): a
+    request that is safe to repeat may be sent again later."""
+
+
 class RemoteMemory:
     """A memory served by ``metamemory serve`` at ``url`` (e.g. ``http://127.0.0.1:8765``)."""
 
@@ -42,6 +49,10 @@ class RemoteMemory:
         self.url = url.strip().rstrip("/")
         self._token = token
         self.timeout = float(timeout)
+
+    def with_timeout(self, timeout: float) -> RemoteMemory:
+        """The same server and token, another time limit per request."""
+        return RemoteMemory(self.url, self._token, timeout=timeout)
 
     def __repr__(self) -> str:  # never the token
         return f"RemoteMemory({self.url!r})"
@@ -65,13 +76,42 @@ class RemoteMemory:
         """Post captions-file-shaped entries; stored on the server before this returns."""
         return self._request("POST", "/v1/segments", entries)
 
+    def add_frames(
+        self, poses: list[dict[str, Any]], frames: list[tuple[str, bytes]], segment: dict[str, Any] | None = None
+    ) -> dict[str, Any]:
+        """Post frames (``(file name <unix-timestamp>.jpg|png, bytes)``) and their ``poses`` as one
+        upload, optionally as the one ``segment`` its sender cut; spooled on the server (captioned
+        there later) before this returns. Sending the same upload again stores nothing twice."""
+        boundary = f"metamemory-{uuid.uuid4().hex}"
+        texts = [("poses", json.dumps(poses))] + ([("segment", json.dumps(segment))] if segment else [])
+        chunks = [
+            f'--{boundary}\r\nContent-Disposition: form-data; name="{name}"\r\n\r\n{text}\r\n'.encode()
+            for name, text in texts
+        ]
+        for filename, data in frames:
+            kind = "image/png" if filename.endswith(".png") else "image/jpeg"
+            head = (
+                f'--{boundary}\r\nContent-Disposition: form-data; name="frame"; filename="{filename}"\r\n'
+                f"Content-Type: {kind}\r\n\r\n"
+            )
+            chunks += [head.encode(), data, b"\r\n"]
+        chunks.append(f"--{boundary}--\r\n".encode())
+        return self._request("POST", "/v1/segments", b"".join(chunks), f"multipart/form-data; boundary={boundary}")
+
+    def recording(self, recording_id: str) -> dict[str, Any]:
+        """Where a recording's time bins start and how the memory segments (``GET /v1/recordings/ID``)."""
+        return self._request("GET", f"/v1/recordings/{quote(recording_id, safe='')}")
+
     def status(self) -> dict[str, Any]:
         return self._request("GET", "/v1/status")
 
-    def _request(self, method: str, path: str, body: Any = None) -> dict[str, Any]:
+    def _request(self, method: str, path: str, body: Any = None, content_type: str = "") -> dict[str, Any]:
         headers = {"Accept": "application/json"}
         data = None
-        if body is not None:
+        if isinstance(body, bytes):
+            data = body
+            headers["Content-Type"] = content_type
+        elif body is not None:
             data = json.dumps(body).encode("utf-8")
             headers["Content-Type"] = "application/json"
         if self._token:
@@ -82,14 +122,14 @@ class RemoteMemory:
                 return json.loads(reply.read())
         except urllib.error.HTTPError as exc:
             raise self._refused(exc) from None
-        except (urllib.error.URLError, ConnectionError) as exc:
+        except (urllib.error.URLError, ConnectionError, http.client.HTTPException) as exc:
             reason = getattr(exc, "reason", exc)
-            raise MetamemoryError(
+            raise UnreachableError(
                 f"cannot reach a metamemory server at {self.url} ({reason}); start one with "
                 "`metamemory serve --memory DIR`, or check --server"
             ) from None
         except TimeoutError:
-            raise MetamemoryError(
+            raise UnreachableError(
                 f"{self.url} did not answer within {self.timeout:g} s; pass a longer --timeout"
             ) from None
         except ValueError as exc:  # not JSON: not a metamemory server
@@ -162,4 +202,4 @@ def _value_view(kind: str, answer: dict[str, Any]) -> Any:
     return SimpleNamespace(describe=lambda: text)
 
 
-__all__ = ["DEFAULT_TIMEOUT", "RemoteError", "RemoteMemory", "answer_view"]
+__all__ = ["DEFAULT_TIMEOUT", "RemoteError", "RemoteMemory", "UnreachableError", "answer_view"]

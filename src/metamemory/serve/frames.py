@@ -19,6 +19,12 @@ content: the same upload twice is one batch, and its recording id (hence its seg
 :mod:`metamemory.building.pipeline`) is the same every time it is processed, so a batch processed
 again after a crash stores nothing twice. ``.tmp-*`` folders are unacknowledged uploads: removed
 at the start.
+
+An upload may instead be **one segment cut by its sender** (a robot bridge, :mod:`metamemory.robot`):
+a ``segment`` text part ``{"recording", "index", "origin", "start_time"?}`` names the recording, the
+time bin and where the recording's bins start; the batch is then stored as segment
+``<recording>-<index>`` of that recording (:mod:`.live`), the id a local build gives it, so the
+same segment sent again, even cut from other frames after a restart, is stored once.
 """
 
 from __future__ import annotations
@@ -51,6 +57,11 @@ MAX_FRAMES_PER_UPLOAD = 5000
 MAX_POSES_PER_UPLOAD = 100_000
 #: the part holding the poses
 POSES_PART = "poses"
+#: the part naming the one segment an upload is (see the module docstring)
+SEGMENT_PART = "segment"
+#: the longest recording name a segment part may give (as for posted JSON segments)
+MAX_RECORDING_CHARS = 40
+_SEGMENT_FIELDS = frozenset({"recording", "index", "origin", "start_time"})
 _STAMP = re.compile(r"^[0-9]{1,20}(\.[0-9]{1,12})?$")
 _FORMATS = {"PNG": ".png", "JPEG": ".jpg"}
 _POSE_FIELDS = frozenset({"time", "position", "yaw"})
@@ -62,10 +73,14 @@ class Upload:
 
     odometry: str
     frames: list[tuple[str, str, bytes]]
+    #: the segment the upload is, when its sender cut it (see :func:`check_segment`)
+    segment: dict[str, Any] | None = None
 
     @property
     def batch_id(self) -> str:
         h = hashlib.sha1(self.odometry.encode("utf-8"))
+        if self.segment is not None:
+            h.update(json.dumps(self.segment, sort_keys=True).encode("utf-8"))
         for stamp, suffix, data in self.frames:
             h.update(f"\0{stamp}{suffix}\0".encode() + hashlib.sha1(data).digest())
         return f"upload-{h.hexdigest()[:12]}"
@@ -126,6 +141,46 @@ def poses_text(raw: str) -> str:
         row = [t, *xyz[:3]] + ([_number(pose["yaw"], f"{where}.yaw")] if with_yaw else [])
         lines.append(" ".join(repr(v) for v in row))
     return "\n".join(lines) + "\n"
+
+
+def check_segment(raw: str, frames: list[tuple[str, str, bytes]]) -> dict[str, Any]:
+    """The ``segment`` part as ``{"recording", "index", "origin", "start_time"}`` (a 422 naming the
+    field when it is not one): a recording name, a time bin >= 0, the bins' origin at or before
+    every frame, the stored start (an idle run's kept segment starts where the run began)."""
+    from ..recordings.poses import slug
+
+    try:
+        value = json.loads(raw)
+    except ValueError as exc:
+        raise InvalidRequestError(f"field 'segment' is not valid JSON: {exc}", field=SEGMENT_PART) from None
+    if not isinstance(value, dict) or (unknown := set(value) - _SEGMENT_FIELDS):
+        raise InvalidRequestError(
+            'field \'segment\' must be {"recording", "index", "origin", "start_time"?}'
+            + (f"; unknown field(s) {sorted(unknown)[:5]}" if isinstance(value, dict) else ""),
+            field=SEGMENT_PART,
+        )
+    recording = value.get("recording")
+    if not isinstance(recording, str) or not recording.strip() or len(recording) > MAX_RECORDING_CHARS:
+        raise InvalidRequestError(
+            f"field 'segment.recording' must be a name of at most {MAX_RECORDING_CHARS} characters, "
+            f"got {recording!r:.60}",
+            field="segment.recording",
+        )
+    index = value.get("index")
+    if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < 10**9:
+        raise InvalidRequestError(
+            f"field 'segment.index' must be a whole number from 0, got {index!r:.40}", field="segment.index"
+        )
+    origin = _number(value.get("origin"), "segment.origin", check_time)
+    first = min(float(stamp) for stamp, _, _ in frames)
+    start = _number(value.get("start_time", first), "segment.start_time", check_time)
+    if not origin <= min(start, first) + 1e-6 or start > first + 1e-6:
+        raise InvalidRequestError(
+            f"field 'segment': origin {origin!r} <= start_time {start!r} <= the first frame ({first!r}) "
+            "must hold",
+            field="segment.origin",
+        )
+    return {"recording": slug(recording), "index": index, "origin": origin, "start_time": start}
 
 
 def check_frame(name: str, filename: str | None, data: bytes, index: int) -> tuple[str, str, bytes]:
@@ -202,6 +257,8 @@ def spool(root: Path, upload: Upload) -> tuple[str, bool]:
             field = "poses" if "pose" in text else "frames"
             raise InvalidRequestError(f"{text} (clip_to_poses does not apply to uploads)", field=field) from None
         manifest = {"batch": batch, "frames": len(upload.frames), "received": time.time()}
+        if upload.segment is not None:
+            manifest["segment"] = upload.segment
         _write(tmp / MANIFEST, json.dumps(manifest).encode("utf-8"))
         _fsync_dir(camera)
         _fsync_dir(tmp)
@@ -216,6 +273,15 @@ def spool(root: Path, upload: Upload) -> tuple[str, bool]:
     return batch, True
 
 
+def manifest_of(folder: Path) -> dict[str, Any]:
+    """A spooled batch's manifest (``{}`` when unreadable)."""
+    try:
+        manifest = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return manifest if isinstance(manifest, dict) else {}
+
+
 def pending(root: Path) -> list[tuple[str, int]]:
     """The spooled batches, oldest first: ``[(batch id, frames)]`` (unacknowledged ``.tmp-*`` skipped)."""
     inbox = root / INBOX_DIR
@@ -225,10 +291,10 @@ def pending(root: Path) -> list[tuple[str, int]]:
     for d in inbox.iterdir():
         if d.name.startswith(".") or not (d / MANIFEST).is_file():
             continue
+        manifest = manifest_of(d)
         try:
-            manifest = json.loads((d / MANIFEST).read_text(encoding="utf-8"))
             found.append((float(manifest.get("received", 0.0)), d.name, int(manifest.get("frames", 0))))
-        except (OSError, ValueError, TypeError):
+        except (ValueError, TypeError):
             found.append((0.0, d.name, 0))
     return [(name, frames) for _, name, frames in sorted(found)]
 
@@ -258,8 +324,11 @@ __all__ = [
     "INBOX_DIR",
     "MAX_FRAMES_PER_UPLOAD",
     "POSES_PART",
+    "SEGMENT_PART",
     "Upload",
     "check_frame",
+    "check_segment",
+    "manifest_of",
     "pending",
     "poses_text",
     "remove_batch",

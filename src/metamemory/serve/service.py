@@ -427,6 +427,13 @@ class MemoryService:
             "uptime_s": round(time.time() - self._started, 1),
         }
 
+    def recording(self, recording_id: str) -> dict:
+        """Where a recording's bins start and how the memory segments (:func:`.live.recording_state`)."""
+        from ..recordings.poses import slug
+        from .live import recording_state
+
+        return recording_state(self._memory, slug(recording_id))
+
     # ---- writing --------------------------------------------------------------------------
 
     def add_segments(self, entries: list[dict]) -> dict:
@@ -512,11 +519,14 @@ class MemoryService:
 
     # ---- frames: spooled, captioned in the background -------------------------------------
 
-    def add_frames(self, poses: str, images: list[tuple[str, str | None, bytes]]) -> dict:
+    def add_frames(
+        self, poses: str, images: list[tuple[str, str | None, bytes]], segment: str | None = None
+    ) -> dict:
         """Spool an upload of frames and poses (see :mod:`.frames`) durably and return at once;
         the caption worker segments, tiles, captions, embeds and stores it later. ``images`` are
-        ``(part name, file name, bytes)``. Returns ``{"batch", "frames", "queued", "pending"}``."""
-        from . import frames
+        ``(part name, file name, bytes)``; ``segment`` the text of a ``segment`` part (one segment
+        its sender cut, see :mod:`.live`). Returns ``{"batch", "frames", "queued", "pending"}``."""
+        from . import frames, live
 
         if self._closed:
             raise ClosedError("the memory service is closed; the server is shutting down")
@@ -538,7 +548,10 @@ class MemoryService:
             )
         odometry = frames.poses_text(poses)
         checked = [frames.check_frame(name, filename, data, i) for i, (name, filename, data) in enumerate(images)]
-        upload = frames.Upload(odometry, checked)
+        cut = None if segment is None else frames.check_segment(segment, checked)
+        if cut is not None:
+            live.check_origin(self._memory, cut)
+        upload = frames.Upload(odometry, checked, cut)
         batch, new = frames.spool(self._memory.root, upload)  # durable before the reply
         with self._wake:
             self._count_pending()
@@ -612,14 +625,13 @@ class MemoryService:
         """Build one spooled batch into the memory with the build pipeline (its segmenting, tiling,
         captioning, embedding, storing and failure counting), then delete it from the spool."""
         from ..building.pipeline import build_memory
-        from ..recordings.folder import FolderRecording
-        from . import frames
+        from . import frames, live
 
         folder = self._memory.root / frames.INBOX_DIR / batch
         with self._write_lock:
             if self._closed:
                 return
-            recording = FolderRecording(folder)
+            recording = live.batch_recording(folder)
             stats = build_memory(
                 recording, self._memory, self.vlm, self._memory.embedder, progress=False, concurrency=2
             )
