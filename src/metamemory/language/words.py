@@ -61,6 +61,9 @@ NEAR_ADJECTIVES = wordset("near close short quick fast easy soon")
 #: words of how far, which a "least" word before them makes a nearest: "the least *walk*", "least *far*"
 DISTANCE_WORDS = wordset("far walk walking distance distant trek trip travel steps journey hike stroll effort away")
 LEAST_WORDS = wordset("least fewest minimum smallest shortest lowest")
+#: modal verbs of what would happen: "which X would I pass first" asks for the nearest, "which X
+#: did I see first" for the order of what happened
+HYPOTHETICAL = wordset("would will should could shall 'd")
 
 #: nouns for people and for time: never the thing a question is about ("my friend", "ten minutes")
 #: the asker's body: "at my feet", "grazed his knee" name no thing to look for
@@ -88,6 +91,8 @@ PLACE_NOUNS = wordset(
 RELATIONAL_NOUNS = wordset("side sides other others front back left right middle top bottom rear edge")
 
 #: nouns of talk, not of things: "I need your help", "quick question", "if it's no trouble"
+#: ordinal words: "which would I hit first" names no thing
+ORDINALS = wordset("first second third fourth fifth last next")
 ABSTRACT = wordset("help question favour favor trouble idea way thing things stuff moment bother hand look")
 
 STOP_WORDS = (
@@ -259,14 +264,16 @@ def content_words(text: str) -> list[str]:
 
 @lru_cache(maxsize=65536)
 def superlative_of(word: str) -> frozenset[str]:
-    """The adjectives ``word`` is the superlative of, by lemminflect's lexicon ("closest" ->
-    {"close"}); empty for any other word ("west", whose lemma is itself)."""
+    """The adjectives or adverbs ``word`` is the superlative of, by lemminflect's lexicon
+    ("closest" -> {"close"}, "soonest" -> {"soon"}); empty for any other word ("west", whose lemma
+    is itself)."""
     from lemminflect import getAllLemmas
 
     if not word.endswith("est"):
         return frozenset()
-    adjectives = getAllLemmas(word).get("ADJ", ())
-    return frozenset() if word in adjectives else frozenset(adjectives)
+    lemmas = getAllLemmas(word)
+    bases = (*lemmas.get("ADJ", ()), *lemmas.get("ADV", ()))
+    return frozenset() if word in bases else frozenset(bases)
 
 
 def asks_nearest(text: str) -> bool:
@@ -275,6 +282,8 @@ def asks_nearest(text: str) -> bool:
     word of :data:`LEAST_WORDS` before a word of how far ("the least walk", "least far from
     there", "the minimum distance")?"""
     words = tokens(text)
+    if words and words[-1] == "first" and HYPOTHETICAL & set(words):
+        return True  # "which bench would I reach first": the first one met is the nearest
     for i, word in enumerate(words):
         if superlative_of(word) & NEAR_ADJECTIVES:
             return True

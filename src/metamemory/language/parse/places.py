@@ -58,10 +58,26 @@ class PlaceReading:
     #: a place a superlative measures from ("the shortest walk from Room 143"): asks for the nearest
     measured: bool = False
     mentions: list[Mention] = field(default_factory=list)
+    #: every place name of the question and its context, governed by a cue word or not ("Room 621
+    #: looks drab"), in order
+    names: list[str] = field(default_factory=list)
 
     @property
     def route(self) -> bool:
         return self.start is not None and self.end is not None
+
+    def sole_place(self, target: str | None) -> str | None:
+        """The one place the question names, other than its target: where a nearest question that
+        says no origin measures from ("Room 621 looks drab; which plant is closest?"); with several,
+        the one the asker is in ("in room 424 ... closest bin"); None otherwise."""
+        own = (target or "").lower()
+        # a lone acronym ("not GPS") is no place a question is asked from
+        named = [x for x in self.names if not (x.isupper() and " " not in x)]
+        names = [n for n in dict.fromkeys(x.lower() for x in named) if n != own and n not in own]
+        if len(names) == 1:
+            return next(x for x in named if x.lower() == names[0])
+        inside = [m.text for m in self.mentions if m.role == Role.CONTAINER and m.text.lower() != own]
+        return inside[0] if inside else None
 
 
 #: governing words, longest first, for each part (prepositions and verbs of leaving / arriving)
@@ -295,7 +311,8 @@ def read_places(question: str, context: list[str]) -> PlaceReading:
     lower = not any(c.isupper() for c in question + "".join(context))
     found = [*mentions(question, asking=True, lower=lower)]
     ctx = [m for c in context for m in mentions(c, asking=False, lower=lower)]
-    reading = PlaceReading(mentions=found + ctx)
+    names = [_name_at(toks, i, j)[0] for s in (*context, question) for toks in [_tokens(s)] for i, j in _names(toks, lower)]
+    reading = PlaceReading(mentions=found + ctx, names=names)
     by_role = {role: [m.text for m in found + ctx if m.role == role] for role in Role}
     origins, ends = by_role[Role.ORIGIN], by_role[Role.DESTINATION]
     if origins and ends and origins[0] != ends[-1]:

@@ -327,7 +327,7 @@ def parse_question(text: str) -> Question:
     if (sp.nearest or sp.direction) and not (start or sp.landmark) and at is None:
         # "Stuck in Room 232 with rubbish. Which bin is closest?", "Heading east out of Room 643":
         # where the asker is
-        start = named_places.origin or _context_place(context)
+        start = named_places.origin or _context_place(context) or named_places.sole_place(found.text if found else None)
     for name, value in (
         ("start", start),
         ("end", end),

@@ -17,6 +17,7 @@ from ..chunk import noun_phrase, noun_phrases
 from ..words import (
     ABSTRACT,
     COLOURS,
+    ORDINALS,
     PEOPLE,
     PRONOUNS,
     STOP_WORDS,
@@ -383,7 +384,7 @@ def vague(found: Target | None) -> bool:
         return True
     words = [w for w in tokens(found.text) if w not in STOP_WORDS]
     return found.kind == FIND and (
-        not words or all(w in PRONOUNS or w in PLACE_WORDS or w in ABSTRACT or w in OF_HEADS for w in words)
+        not words or all(w in PRONOUNS or w in PLACE_WORDS or w in ABSTRACT or w in OF_HEADS or w in ORDINALS for w in words)
     )
 
 

@@ -1,0 +1,41 @@
+"""Where a nearest question measures from when it states no origin, and nearness said by order
+("which would I reach first") or by an adverb's superlative ("soonest"). Hand-made examples."""
+
+from metamemory.language.parse import parse_question
+from metamemory.language.words import asks_nearest
+
+
+def test_the_one_place_a_question_names_is_its_origin_even_without_a_governing_word():
+    p = parse_question("Room 17 is freezing; which heater is closest?")
+    assert (p.target, p.start, p.nearest) == ("heater", "Room 17", True)
+
+
+def test_a_lower_case_numbered_room_in_the_same_sentence():
+    p = parse_question("working in lab 9 today, where is the nearest stapler?")
+    assert (p.target, p.start, p.nearest) == ("stapler", "lab 9", True)
+
+
+def test_a_lone_acronym_is_no_origin():
+    p = parse_question("The map is in metres, not NATO grid. Which heater is closest?")
+    assert p.start is None and p.nearest
+
+
+def test_two_places_and_none_the_asker_is_in_give_no_origin():
+    p = parse_question("Tom likes the Atrium and Sara the Annex. Which heater is closest?")
+    assert p.start is None
+
+
+def test_first_reached_is_the_nearest_but_first_seen_is_an_order():
+    assert asks_nearest("which lamp would I reach first")
+    assert asks_nearest("which lamp will we pass first")
+    assert not asks_nearest("which lamp did I see first")
+
+
+def test_an_adverbs_superlative_of_nearness():
+    assert asks_nearest("which lamp could I get to soonest")
+    assert not asks_nearest("which lamp is the brightest")
+
+
+def test_an_ordinal_names_no_thing():
+    p = parse_question("Leaving the Annex with a parcel; of the lockers you saw, which would I hit first?")
+    assert p.target == "locker" and p.start == "Annex" and p.nearest
