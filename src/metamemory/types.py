@@ -78,10 +78,14 @@ class Segment:
     yaw: float
     frames: list[Frame] = field(default_factory=list)
     caption: str | None = None
+    #: what the id names within the recording instead of ``index``: a captions entry's content key
+    #: (see :func:`metamemory.recordings.captions.entry_key`), so an entry keeps its id wherever
+    #: the file's other entries move it
+    key: str | None = None
 
     @property
     def id(self) -> str:
-        return segment_id(self.recording_id, self.index)
+        return f"{self.recording_id}-{self.key}" if self.key else segment_id(self.recording_id, self.index)
 
     @property
     def time(self) -> float:

@@ -150,14 +150,16 @@ def test_a_grown_captions_file_adds_only_its_new_entries(tmp_path, captions_file
     assert entry["segments_stored"] == 35
 
 
-def test_a_replaced_recording_at_the_same_path_is_not_taken_for_a_grown_one(tmp_path, captions_file, capsys):
+def test_a_replaced_folder_at_the_same_path_is_not_taken_for_a_grown_one(tmp_path, capsys):
+    """A frame folder whose earlier frames changed is a new recording (a captions file edited
+    anywhere is the same one: see test_caption_identity)."""
+    rec = write_folder_recording(tmp_path / "rec", n_frames=20)
     mem = tmp_path / "mem"
-    assert build(capsys, captions_file, mem)[0] == 0
-    entries = json.loads(captions_file.read_text())
-    entries[0]["caption"] = "something else entirely"
-    captions_file.write_text(json.dumps(entries))
-    code, out, _ = build(capsys, captions_file, mem)
-    assert code == 0 and "30 segments added, 0 already stored" in out
+    assert build(capsys, rec, mem)[0] == 0
+    first = sorted((rec / "camera").iterdir())[0]
+    first.rename(first.with_name(f"{float(first.stem) + 0.1:.6f}.png"))  # a frame re-timed
+    code, out, _ = build(capsys, rec, mem)
+    assert code == 0 and "4 segments added, 0 already stored" in out
     assert len(meta(mem)["recordings"]) == 2
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from metamemory.errors import RecordingError
 from metamemory.recordings import open_recording
-from metamemory.recordings.captions import CaptionsRecording
+from metamemory.recordings.captions import CaptionsRecording, entry_key
 
 ENTRIES = [
     {
@@ -54,7 +54,10 @@ def test_captions_segments_sorted_with_defaults(tmp_path) -> None:
     )
     assert (last.start_time, last.end_time, last.position, last.yaw) == (18.5, 21.5, (1.0, 2.0, 0.0), 0.0)
     assert segs[1].yaw == -0.5 and segs[1].frames == []
-    assert first.recording_id == r.id and first.id == f"{r.id}-000000"
+    # named by what is stored of the entry, not by its place in the file
+    key = entry_key(first.start_time, first.end_time, first.position, first.yaw, first.caption)
+    assert first.recording_id == r.id and first.id == f"{r.id}-{key}"
+    assert len({s.id for s in segs}) == 3
     assert r.time_span() == (10.0, 21.5)
 
 

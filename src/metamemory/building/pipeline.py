@@ -45,7 +45,7 @@ from ..types import MemoryRecord, Segment
 from ..validate import InvalidValueError, check_caption, check_segment
 from .consolidate import Decision
 from .consolidate import consolidate as consolidation
-from .resume import BuildPlan, check_captions_settings, check_origin, plan_build
+from .resume import BuildPlan, check_captions_settings, check_origin, named_as_stored, plan_build
 from .tiling import load_tile_views, save_jpeg, tile_images
 
 if TYPE_CHECKING:
@@ -242,7 +242,7 @@ def build_memory(
     stats.rejected_segments = len(recording.rejected)  # left out by the reader itself
     stats.first_rejection = recording.rejected[0] if recording.rejected else ""
     stats.captions_cut = recording.captions_cut
-    segments = (s for s in recording.segments(seconds) if admissible(s))
+    segments = (s for s in named_as_stored(recording.segments(seconds), plan) if admissible(s))
     first = next(segments, None)
     if first is not None:  # before anything is stored or recorded
         check_origin(plan, recording, memory, first.start_time if recording.origin is None else recording.origin)
@@ -313,6 +313,8 @@ def build_memory(
         elif not exhausted:  # the part not reached holds what earlier builds stored (or merged) of it
             total = max(total, previously)
             merged_total = max(merged_total, merged_before)
+        if recording.format == "captions":  # entries edited out of the file stay stored
+            total = max(total, previously + stats.added)
         if plan.consolidate or merged_total:
             facts["consolidated"] = merged_total
         # `exhausted` is False when an exception escaped: then the build is not complete either

@@ -7,13 +7,19 @@ Each entry (the layout ReMEmbR-style preprocessing writes)::
 
 ``position`` may have two numbers (z = 0); ``start_time``/``end_time`` default to ``time``;
 an optional ``yaw`` (or ``theta``) in radians is kept. The file may also be an object with the
-list under ``"segments"``. Entries become one segment each, sorted by time; an entry that repeats
-another in every field is kept once. An entry whose values no memory can hold (see
-:mod:`metamemory.validate`) is left out and counted in ``rejected``.
+list under ``"segments"``. Entries become one segment each, sorted by time. An entry whose values
+no memory can hold (see :mod:`metamemory.validate`) is left out and counted in ``rejected``.
+
+A segment's id is ``<recording id>-<entry key>``, the key a digest of what the memory stores of the
+entry (:func:`entry_key`: its caption, span, position and yaw; the representative ``time`` is not
+stored, the segment's time is its span's middle). So an entry keeps its id wherever entries are
+inserted around it, a file edited anywhere adds just the entries the memory does not hold yet
+(:mod:`metamemory.building.resume`), and an entry that repeats another is one segment.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -34,6 +40,19 @@ def _number(entry: dict[str, Any], key: str, where: str, default: float | None =
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise RecordingError(f"{where}: field {key!r} must be a finite number, got {value!r:.40}.")
     return value
+
+
+#: the version of caption segment ids memory.json records (a recording's ``segment_ids``); version 1
+#: (a recording entry without the field) named a segment by its index in the time-sorted file
+CONTENT_IDS = 2
+
+
+def entry_key(
+    start: float, end: float, xyz: tuple[float, float, float], yaw: float, caption: str
+) -> str:
+    """12 hex chars of sha1 over what a memory stores of an entry (the same for the stored row)."""
+    fields = [float(start), float(end), *(float(v) for v in xyz), float(yaw), caption]
+    return hashlib.sha1(json.dumps(fields).encode("utf-8")).hexdigest()[:12]
 
 
 def parse_entry(
@@ -105,10 +124,12 @@ class CaptionsRecording(Recording):
                 rejected.append(str(exc))
         if not entries:
             raise RecordingError(f"{rejected[0]}; no entry of the captions file can be stored.")
-        unique = list(dict.fromkeys(entries))  # an entry repeated in the file is one segment
-        #: entries that repeat an earlier one in every field (stored once)
+        entries.sort(key=lambda e: (e[0], e[1]))
+        # an entry the memory would store as another (the same in every stored field) is one segment
+        unique = {entry_key(*e[1:]): e for e in reversed(entries)}  # the earliest one kept
+        #: entries that repeat an earlier one in every stored field (stored once)
         self.duplicates = len(entries) - len(unique)
-        self._entries = sorted(unique, key=lambda e: (e[0], e[1]))
+        self._entries = sorted(unique.items(), key=lambda ke: (ke[1][0], ke[1][1]))
         super().__init__(path, content_id(path.stem, [data]))
         self.rejected = rejected
         self.captions_cut = len(cuts)
@@ -118,10 +139,10 @@ class CaptionsRecording(Recording):
 
     def item_keys(self) -> list[str]:
         """Each entry, in time order, as its fields print: entries appended later in time sort last."""
-        return [repr(e) for e in self._entries]
+        return [repr(e) for _, e in self._entries]
 
     def time_span(self) -> tuple[float, float]:
-        return min(e[1] for e in self._entries), max(e[2] for e in self._entries)
+        return min(e[1] for _, e in self._entries), max(e[2] for _, e in self._entries)
 
     def segment_count(self, seconds: float) -> int:
         return len(self._entries)  # one segment per entry, whatever ``seconds``
@@ -130,6 +151,7 @@ class CaptionsRecording(Recording):
         return iter(())
 
     def segments(self, seconds: float = 3.0) -> Iterator[Segment]:
-        """One segment per entry, in time order (``seconds`` does not apply)."""
-        for i, (_t, start, end, xyz, yaw, caption) in enumerate(self._entries):
-            yield Segment(self.id, i, start, end, xyz, yaw, frames=[], caption=caption)
+        """One segment per entry, in time order, named by its :func:`entry_key` (``seconds`` does
+        not apply)."""
+        for i, (key, (_t, start, end, xyz, yaw, caption)) in enumerate(self._entries):
+            yield Segment(self.id, i, start, end, xyz, yaw, frames=[], caption=caption, key=key)
