@@ -19,7 +19,8 @@ from recording_fixtures import write_corridor_captions
 
 FAKE = ["--embedder", "fake:hash-8", "--no-progress"]
 
-#: a build killed (os._exit, as kill -9: no finally runs) while embedding its second batch
+#: a build killed (os._exit, as kill -9: no finally runs) while embedding its second batch (or the
+#: batch DIE_AT says)
 KILLED_BUILD = r"""
 import os, sys
 from metamemory.backends import fake
@@ -27,13 +28,21 @@ embed = fake.FakeEmbedder._embed
 calls = []
 def dying(self, texts):
     calls.append(len(texts))
-    if len(calls) == 2:
+    if len(calls) == int(os.environ.get("DIE_AT", "2")):
         os._exit(9)
     return embed(self, texts)
 fake.FakeEmbedder._embed = dying
 from metamemory.cli import main
 sys.exit(main(sys.argv[1:]))
 """
+
+
+def killed_build(tmp_path, captions, mem, die_at: int) -> None:
+    killed = subprocess.run(
+        [sys.executable, "-c", KILLED_BUILD, "-q", "build", str(captions), "--memory", str(mem), *FAKE],
+        capture_output=True, text=True, timeout=120, env={**os.environ, "DIE_AT": str(die_at)}, cwd=tmp_path,
+    )  # fmt: skip
+    assert killed.returncode == 9, killed.stderr
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -46,11 +55,7 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
 def test_a_store_lost_after_a_killed_build_is_named_not_answered_from_empty(tmp_path, capsys) -> None:
     captions = write_corridor_captions(tmp_path / "c.json", n=80)
     mem = tmp_path / "mem"
-    killed = subprocess.run(
-        [sys.executable, "-c", KILLED_BUILD, "-q", "build", str(captions), "--memory", str(mem), *FAKE],
-        capture_output=True, text=True, timeout=120, env=dict(os.environ), cwd=tmp_path,
-    )  # fmt: skip
-    assert killed.returncode == 9, killed.stderr
+    killed_build(tmp_path, captions, mem, die_at=2)
     entry = next(iter(json.loads((mem / META_FILE).read_text())["recordings"].values()))
     assert entry["segments_progress"] == 32 and "segments_stored" not in entry
     # the store is there: answers come, and the command says the build did not finish. The killed
@@ -67,7 +72,8 @@ def test_a_store_lost_after_a_killed_build_is_named_not_answered_from_empty(tmp_
             break
         time.sleep(0.5)
     assert asked.returncode == 0, asked.stderr
-    assert json.loads(asked.stdout)["answer"] == {"x": 10.0, "y": 0.0}
+    answer = json.loads(asked.stdout)
+    assert answer["answer"] == {"x": 10.0, "y": 0.0} and "stopped after storing 32" in answer["incomplete"]
     assert "stopped after storing 32 segments" in asked.stderr and "re-run `metamemory build" in asked.stderr
     (mem / "milvus.db").unlink()
     for argv in (["ask", "where is the red vending machine?", "--memory", str(mem)], ["inspect", "--memory", str(mem)]):
@@ -80,6 +86,20 @@ def test_a_store_lost_after_a_killed_build_is_named_not_answered_from_empty(tmp_
     assert code == 0 and "80 segments added" in out, err
     entry = next(iter(json.loads((mem / META_FILE).read_text())["recordings"].values()))
     assert entry["segments_stored"] == 80 and "segments_progress" not in entry
+
+
+def test_a_build_killed_before_its_first_batch_is_named_not_answered_as_not_seen(tmp_path, capsys) -> None:
+    """The sweep's kill early in a build: the store holds nothing, and ``ask --json`` answered
+    "not seen" (reasoning "no memory matches"), exit 0, with the engine's asserts before it."""
+    captions = write_corridor_captions(tmp_path / "c.json", n=40)
+    mem = tmp_path / "mem"
+    killed_build(tmp_path, captions, mem, die_at=1)
+    assert next(iter(json.loads((mem / META_FILE).read_text())["recordings"].values()))
+    code, out, err = run(capsys, "ask", "where is the red vending machine?", "--memory", str(mem), "--embedder", "fake:hash-8", "--json")
+    reply = json.loads(out)  # one JSON document
+    assert code == 2 and reply["answer"] is None and "no memory matches" not in out
+    assert "holds no segments" in reply["reason"] and "stopped before storing any" in reply["reason"]
+    assert f"metamemory build {captions.resolve()} --memory" in reply["reason"]
 
 
 def test_a_finished_build_leaves_no_progress_record(tmp_path, capsys) -> None:

@@ -23,7 +23,7 @@ from .common import (
     check_backend_limits,
     log,
     positive_int,
-    warn_unfinished,
+    unfinished,
 )
 from .inspect import add_rerun_flags, write_rerun
 from .terminal import terminal_safe
@@ -245,7 +245,7 @@ def _ask(args: argparse.Namespace) -> int:
             import_dependencies()  # here rather than in the store's thread, which waits for Milvus
         finally:
             store_opened()
-        warn_unfinished(memory)
+        incomplete = unfinished(memory)
         if vlm is None:
             log.info("no --vlm: candidates are checked against their captions and maps are read by rule")
         answer = answer_question(
@@ -266,7 +266,10 @@ def _ask(args: argparse.Namespace) -> int:
 
         answer_map(answer).save(args.map)  # with the chosen candidate marked
     if args.json:
-        print(json.dumps(answer.to_json(), indent=2, default=float))
+        doc = answer.to_json()
+        if incomplete:  # in the document too: a script reads stdout only
+            doc["incomplete"] = incomplete
+        print(json.dumps(doc, indent=2, default=float))
         return 0 if answer.answered or answer.refused else 1
     print(format_answer(answer))
     if args.map:

@@ -93,15 +93,32 @@ def positive_int(text: str) -> int:
     return value
 
 
-def warn_unfinished(memory: Any) -> None:
-    """Say, on stderr, which recordings a build stopped in (killed before it could finish): the
-    answers then cover only what it stored, which is incompleteness, not "not seen"."""
+def unfinished(memory: Any) -> str | None:
+    """What builds left unfinished (killed before they could finish), warned on stderr and returned
+    as one line, or None: the answers then cover only what they stored, which is incompleteness,
+    not "not seen". A memory that holds no segment at all (a build killed before its first batch
+    was stored, or none run yet) raises a MetamemoryError: it can answer nothing."""
     from ..memory_meta import PROGRESS_KEY
 
-    for rid, entry in memory.recordings().items():
+    recordings = memory.recordings()
+    if memory.store.count() == 0:
+        path = next((r["path"] for r in recordings.values() if r.get("path")), None)
+        why = (
+            f"the build of {path} stopped before storing any (it was interrupted)"
+            if path
+            else "no build has stored any yet (a build killed before its first batch leaves it so)"
+        )
+        raise MetamemoryError(
+            f"the memory {memory.root} holds no segments: {why}; build into it first: "
+            f"`metamemory build {path or 'RECORDING'} --memory {memory.root}`"
+        )
+    lines = []
+    for rid, entry in recordings.items():
         if (done := entry.get(PROGRESS_KEY)) is not None:
-            log.warning(
-                "the build of %s stopped after storing %d segments (it was interrupted); answers cover "
-                "only those: re-run `metamemory build %s --memory %s` to finish it",
-                entry.get("path", rid), done, entry.get("path", "RECORDING"), memory.root,
-            )  # fmt: skip
+            path = entry.get("path", rid)
+            lines.append(
+                f"the build of {path} stopped after storing {done} segments (it was interrupted); "
+                f"answers cover only those: re-run `metamemory build {path} --memory {memory.root}` to finish it"
+            )
+            log.warning("%s", lines[-1])
+    return "; ".join(lines) or None

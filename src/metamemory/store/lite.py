@@ -23,7 +23,20 @@ from .cache import RecordCache
 log = logging.getLogger(__name__)
 
 _LITE_NAME = re.compile(r"^[A-Za-z0-9.\-_]+$")
-DAMAGED = ("malformed", "not a database", "database corrupt", "file is encrypted")
+#: what an error from a Lite file says when the file is damaged: SQLite's words, and the segment
+#: core's when rows it reads back do not parse (seen after 512 random bytes overwrote a file: 3 of
+#: 16 trials failed with 'Assert "suc" => failed to parse insert data ... segcore error')
+DAMAGED = (
+    "malformed",
+    "not a database",
+    "database corrupt",
+    "file is encrypted",
+    "failed to parse insert data",
+    "invalid sparse row",
+)
+#: where the native code raised an assert ("at /workspace/milvus-lite/.../segment_c.cpp:303"): no
+#: use to whoever reads the reason
+_SOURCE_AT = re.compile(r"\s+at\s+/\S+:\d+")
 
 
 @dataclass
@@ -182,6 +195,10 @@ def busy(path: Path) -> StoreError:
 
 
 def damaged(path: Path, detail: str) -> StoreError:
+    """The one-line error of a damaged Lite file (``detail``'s lines joined, native source
+    locations dropped)."""
+    lines = (" ".join(line.split()).strip("*: ") for line in _SOURCE_AT.sub("", detail).splitlines())
+    detail = "; ".join(line for line in lines if line and line != "in database main")
     return StoreError(
         f"the Milvus Lite file {path} is damaged ({detail}); restore it from a backup or delete it "
         "and rebuild the memory (`metamemory build REC --memory MEMDIR --rebuild`)"
