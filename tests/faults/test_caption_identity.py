@@ -11,8 +11,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pytest
-
 from metamemory.cli import main
 from metamemory.memory import Memory
 from metamemory.memory_dir import META_FILE
@@ -44,35 +42,33 @@ def recording_entry(mem: Path) -> dict:
     return entry
 
 
-@pytest.fixture
-def built(tmp_path, capsys) -> tuple[Path, Path, list[str]]:
+#: the sweep's edits, one after another on one file: (what, edit, entries added, entries found stored)
+EDITS = [
+    # five entries with times inside the file's span, appended at the end of the list
+    ("append-inside-span", lambda old: old + entries(5, t0=1_700_000_001.5, what="a lounge"), 5),
+    # a hundred entries before the file's first
+    ("prepend-100", lambda old: entries(100, t0=1_600_000_000.0, what="a lobby") + old, 100),
+    # one entry edited in the middle: the edited one is new (the old one stays stored)
+    ("edit-one", lambda old: old[:60] + [{**old[60], "caption": "a vending machine"}] + old[61:], 1),
+]
+
+
+def test_an_edited_captions_file_adds_only_its_new_entries(tmp_path, capsys):
     rec, mem = tmp_path / "captions.json", tmp_path / "mem"
     rec.write_text(json.dumps(entries()))
     build(capsys, rec, mem)
-    return rec, mem, stored(mem)
-
-
-@pytest.mark.parametrize(
-    "edit, added, kept",
-    [
-        # five entries with times inside the file's span, appended at the end of the list
-        (lambda old: old + entries(5, t0=1_700_000_001.5, what="a lounge"), 5, N),
-        # a hundred entries before the file's first
-        (lambda old: entries(100, t0=1_600_000_000.0, what="a lobby") + old, 100, N),
-        # one entry edited in the middle: the edited one is new (the old one stays stored)
-        (lambda old: old[:10] + [{**old[10], "caption": "a vending machine"}] + old[11:], 1, N - 1),
-    ],
-    ids=["append-inside-span", "prepend-100", "edit-one"],
-)
-def test_an_edited_captions_file_adds_only_its_new_entries(built, capsys, edit, added, kept):
-    rec, mem, before = built
-    rec.write_text(json.dumps(edit(json.loads(rec.read_text()))))
-    out = build(capsys, rec, mem)
-    assert f"{added} segments added, {kept} already stored" in out
+    first, held = stored(mem), N
+    for what, edit, added in EDITS:
+        file = edit(json.loads(rec.read_text()))
+        rec.write_text(json.dumps(file))
+        out = build(capsys, rec, mem)
+        held += added
+        assert f"{added} segments added, {len(file) - added} already stored" in out, what
+        assert f" {held} memories in " in out, what  # the store's own count
+        entry = recording_entry(mem)  # one recording, still
+        assert entry["segments_stored"] == held and entry["segment_ids"] == CONTENT_IDS, what
     after = stored(mem)
-    assert len(after) == len(set(after)) == N + added and set(before) <= set(after)
-    entry = recording_entry(mem)  # one recording, still
-    assert entry["segments_stored"] == N + added and entry["segment_ids"] == CONTENT_IDS
+    assert len(after) == len(set(after)) == held and set(first) <= set(after)
 
 
 def test_a_memory_built_before_content_ids_stores_nothing_twice(tmp_path, capsys, monkeypatch):

@@ -66,12 +66,10 @@ def test_requests_notifications_and_responses_go_to_the_sdk(line) -> None:
 
 @pytest.mark.slow
 def test_metamemory_mcp_answers_every_malformed_line_and_keeps_serving(tmp_path) -> None:
-    from metamemory.cli import main
-    from recording_fixtures import write_corridor_captions
+    from metamemory.memory import Memory
 
-    mem = tmp_path / "mem"
-    captions = write_corridor_captions(tmp_path / "c.json", n=6)
-    assert main(["-q", "build", str(captions), "--memory", str(mem), "--embedder", "fake:hash-64"]) == 0
+    mem = tmp_path / "mem"  # the replies need no stored segment: an in-process store starts at once
+    Memory.create(mem, "fake:hash-64", 64, store_uri="memory://").close()
     init = {
         "jsonrpc": "2.0", "id": 99, "method": "initialize",
         "params": {"protocolVersion": "2025-06-18", "capabilities": {}, "clientInfo": {"name": "t", "version": "1"}},
