@@ -39,3 +39,8 @@ def test_an_adverbs_superlative_of_nearness():
 def test_an_ordinal_names_no_thing():
     p = parse_question("Leaving the Annex with a parcel; of the lockers you saw, which would I hit first?")
     assert p.target == "locker" and p.start == "Annex" and p.nearest
+
+
+def test_that_spot_after_a_stated_position_is_the_position_not_a_landmark():
+    p = parse_question("I'm standing at (3, 4). Which lamp is closest to that point?")
+    assert p.at == (3.0, 4.0) and p.landmark is None and p.nearest

@@ -308,6 +308,8 @@ def parse_question(text: str) -> Question:
         found = Target(fallback(q) or fallback(work) or strip_punct(norm) or norm)
         confidence["target"] = 0.4
     found, on_route, start, end = with_places(named_places, found, candidates, on_route, start, end, sp)
+    if at is not None and sp.landmark and vague(Target(sp.landmark)):
+        sp.landmark = None  # "I'm at (5, -8). Which ball is closest to that spot?": the stated position
     listed = listed_things(object_list(q)) if not (on_route or sp.direction or sp.landmark or sp.nearest) else []
     if len(listed) > 2 or (len(listed) == 2 and TOGETHER.search(q)):
         # "Where can I find a chair, a table and a lamp?": one place shows them all

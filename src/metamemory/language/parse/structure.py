@@ -24,7 +24,7 @@ from ..words import (
 from .common import POLITE, strip_punct
 
 #: bare place words: no thing of their own ("somewhere", "a place"), a name with them is a place
-PLACE_WORDS = frozenset(["place", "spot", "somewhere", "anywhere", "area", "room", "space", "someplace"])
+PLACE_WORDS = frozenset(["place", "spot", "somewhere", "anywhere", "area", "room", "space", "someplace", "point"])
 
 OF_HEADS = frozenset(["location", "position", "whereabouts", "coordinates", "place", "spot", "way", "direction"])
 
