@@ -51,7 +51,8 @@ def _layer_norm(x: np.ndarray, weight: np.ndarray, bias: np.ndarray, eps: float)
 def _gelu(x: np.ndarray) -> np.ndarray:
     from scipy.special import erf  # the exact GELU BERT uses (not the tanh approximation)
 
-    return 0.5 * x * (1.0 + erf(x / np.sqrt(2.0)).astype(np.float32))
+    # in float32 throughout: a float64 square root would make erf run in float64, twice the time
+    return np.float32(0.5) * x * (np.float32(1.0) + erf(x * np.float32(1.0 / np.sqrt(2.0))))
 
 
 class NumpyEncoder:
