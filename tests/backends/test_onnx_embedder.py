@@ -142,7 +142,7 @@ def test_without_onnxruntime_auto_runs_torch_and_onnx_is_refused(tmp_path, monke
         assert auto.embed(["a chair"]).shape == (1, 4)
     assert auto.active_runtime == "torch"
     assert "onnxruntime is not installed: runtime torch" in caplog.text
-    with pytest.raises(BackendError, match=r"needs onnxruntime and tokenizers.*pip install 'metamemory\[st\]'"):
+    with pytest.raises(BackendError, match=r"needs onnxruntime and tokenizers.*pip install 'metamemory\[st-export\]'"):
         resolve("embedder", f"st:{folder}", runtime="onnx").embed(["a chair"])
 
 

@@ -30,7 +30,7 @@ def test_local_folder_by_path_or_option(tmp_path):
 
 def test_missing_package_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "sentence_transformers", None)
-    with pytest.raises(BackendError, match=r"pip install 'metamemory\[st\]'.*runtime numpy"):
+    with pytest.raises(BackendError, match=r"pip install 'metamemory\[st-export\]'.*runtime numpy"):
         SentenceTransformerEmbedder(runtime="torch").embed(["x"])
 
 
