@@ -44,3 +44,8 @@ def test_an_ordinal_names_no_thing():
 def test_that_spot_after_a_stated_position_is_the_position_not_a_landmark():
     p = parse_question("I'm standing at (3, 4). Which lamp is closest to that point?")
     assert p.at == (3.0, 4.0) and p.landmark is None and p.nearest
+
+
+def test_an_infinitive_after_on_the_way_is_no_destination():
+    p = parse_question("Lunch in the Atrium and then off to Room 12, I'd like a bin on the way to toss my cup")
+    assert (p.target, p.start, p.end) == ("bin", "Atrium", "Room 12")

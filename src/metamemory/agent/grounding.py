@@ -149,11 +149,19 @@ class Grounding:
         return " ".join([*tint, found[0]])
 
     def name_things(self, q: ParsedQuestion) -> ParsedQuestion:
-        """The listed things of a local question named as the captions name them."""
+        """The listed things of a local question named as the captions name them; when at least
+        two of them are things the captions speak of, the others are words the list took in that
+        name nothing the memory saw ("a bench, a ball and a barrier side by side from your video":
+        "side", "video"; "a microwave, a vending machine on my left": "left") and are left out, and
+        a thing's trailing words no caption uses are cut ("grey road barrier side")."""
         if not q.things:
             return q
         vocabulary = caption_stats(self.ctx.memory).vocabulary
         things = [self._as_captions_say(t, vocabulary) for t in q.things]
+        grounded = list(dict.fromkeys(g for t in things if (g := _grounded_part(t, vocabulary))))
+        if len(grounded) >= 2 and grounded != things:
+            self.trace.note("note", f"grounded: the listed things the captions speak of are {grounded} (of {things})")
+            things = grounded
         return q if things == q.things else replace(q, things=things)
 
     def thing_supported(self, thing: str, hits: list[Candidate]) -> bool:
@@ -185,6 +193,17 @@ class Grounding:
         if q.target_kind == TargetKind.NEED:
             return bool(q.alternatives) and max(stored, default=0.0) < SUPPORT_MATCH
         return q.target_kind == TargetKind.FIND
+
+
+def _grounded_part(text: str, vocabulary: Any) -> str | None:
+    """The longest start of ``text`` whose head noun some caption uses ("grey road barrier side"
+    -> "grey road barrier"); None when no start of it is a thing the captions name."""
+    words = text.split(" ")
+    for k in range(len(words), 0, -1):
+        part = " ".join(words[:k])
+        if not colour(words[k - 1].lower()) and _grounded(part, vocabulary):
+            return part
+    return None
 
 
 def _grounded(text: str, vocabulary: Any) -> bool:

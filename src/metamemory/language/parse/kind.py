@@ -190,8 +190,8 @@ def _binary(s: str) -> str:
         return BINARY  # "Can I ride a bike on the yellow road you saw?": may one do it at that place
     if re.match(r"(?:can|could|may|might|shall)\s+(?:i|we)\b", s, F) and not _DEICTIC.search(s):
         return POSITION  # "Can I get water on the way?": a need, answered with a place
-    if re.match(r"(?:can|could|would|will)\s+you\b", s, F):
-        return POSITION  # "Could you do me a favour and find ...": a request
+    if re.match(r"(?:can|could|would|will|might|may|shall)\s+you\b", s, F):
+        return POSITION  # "Could you do me a favour and find ...", "might you know its whereabouts": a request
     if re.match(r"(?:do|does)\s+(?:you|we|they|anyone|anybody|someone|somebody|people)\s+(?:have|got|keep|sell|stock)\b", s, F):
         return POSITION  # "Do you have a charger?", "Do they have any snack machines ...?": where one is
     return BINARY

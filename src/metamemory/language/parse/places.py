@@ -382,6 +382,10 @@ def with_places(
         sp.landmark = None if sp.landmark in (start, end) else sp.landmark
     elif on_route and not start and places.start and places.end and end and _fuller(end, places) == places.end:
         start = places.start  # "After West Walk I'm going to the Student Center Restroom"
+    elif on_route and places.route and end and (_fuller(end, places) or "").lower() not in named:
+        # the clause rule's end is no place the question names ("on the way to stash my yoghurt"):
+        # the route is the one the named places make ("in the Cafeteria and then heading to Room 624")
+        start, end = places.start, places.end
     start, end = _fuller(start, places), _fuller(end, places)
     sp.landmark, sp.start = _fuller(sp.landmark, places), _fuller(sp.start, places)
     if not on_route and places.measured and not asks_place:

@@ -1,0 +1,15 @@
+"""A yes/no form addressed to the robot with any modal verb is a request: it asks where."""
+
+import pytest
+
+from metamemory.language.parse import parse_question
+from metamemory.language.parse.value import Kind
+
+
+@pytest.mark.parametrize("modal", ["Could", "Would", "Might", "May"])
+def test_a_modal_you_question_asks_where(modal):
+    assert parse_question(f"{modal} you know the whereabouts of the green kettle?").kind == Kind.POSITION
+
+
+def test_a_yes_no_question_about_the_past_stays_yes_no():
+    assert parse_question("Did you see a green kettle?").kind == Kind.BINARY
