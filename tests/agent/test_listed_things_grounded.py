@@ -40,3 +40,10 @@ def test_a_list_of_things_the_memory_saw_is_kept_whole(memory):
     notes = " ".join(str(s.content) for s in answer.trace.steps)
     assert "the listed things the captions speak of" not in notes
     assert answer.position is not None and abs(answer.position[0] - 80.0) < 5
+
+
+def test_a_thing_said_with_an_article_stays_even_if_never_seen(memory):
+    # "a harp" is a thing the asker says is there: kept for the memory's support to judge
+    answer = answer_question(memory, "Which room has a harp, a wooden crate and a drill press?", planner="rules")
+    notes = " ".join(str(s.content) for s in answer.trace.steps)
+    assert "the listed things the captions speak of" not in notes

@@ -26,13 +26,11 @@ LONG = (
 )
 
 
-@pytest.fixture
-def memory(tmp_path, request):
+def _memory(root, captions: list[str], store_uri: str | None) -> Memory:
     from metamemory.backends.registry import resolve
 
     embedder = resolve("embedder", "st:all-MiniLM-L6-v2")
-    mem = Memory.create(tmp_path / "m", embedder.name, embedder.dimension, store_uri=request.param, embedder=embedder)
-    captions = [*FILLER, LONG]
+    mem = Memory.create(root, embedder.name, embedder.dimension, store_uri=store_uri, embedder=embedder)
     vectors = embedder.embed(captions)
     mem.store.add(
         [
@@ -40,6 +38,12 @@ def memory(tmp_path, request):
             for i, (c, v) in enumerate(zip(captions, vectors, strict=True))
         ]
     )
+    return mem
+
+
+@pytest.fixture
+def memory(tmp_path, request):
+    mem = _memory(tmp_path / "m", [*FILLER, LONG], request.param)
     yield mem
     mem.close()
 
@@ -55,3 +59,23 @@ def test_hybrid_retrieval_finds_a_caption_dense_retrieval_ranks_low(memory):
     assert "r-000006" in [c.id for c in result.candidates]
     found = next(c for c in result.candidates if c.id == "r-000006")
     assert found.lexical is not None and found.lexical > 0
+
+
+# each holds both words of "blue crate", but the colour is another thing's
+MIXED = [
+    "A storeroom with a grey crate and a blue barrel.",
+    "A storeroom with a blue barrel beside a green crate.",
+    "A grey crate, a blue barrel and a mop.",
+    "A blue barrel and two grey crates by the door.",
+]
+SAYS_IT = "The camera moves through a long storeroom. I can see three brown cardboard boxes, an orange cone and a blue crate."
+
+
+def test_a_caption_that_says_the_phrase_comes_before_ones_that_only_hold_its_words(tmp_path):
+    mem = _memory(tmp_path / "m", [*MIXED, SAYS_IT], "memory://")
+    vector = mem.embedder.embed_one("blue crate")
+    fused = [h.record.id for h in mem.store.hybrid_search(vector, "blue crate", 2, None, fusion="rrf")]
+    assert "r-000004" not in fused  # the fused ranking alone misses it at k=2
+    result = semantic_retrieval(ToolContext(mem), target="blue crate", k=2, check=False)
+    assert result.candidates[0].id == "r-000004"
+    mem.close()

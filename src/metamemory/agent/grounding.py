@@ -8,6 +8,7 @@ planner's retrieval and matching: ``ctx``, ``trace``, ``ssr``, ``lookup``, ``fit
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -158,8 +159,11 @@ class Grounding:
             return q
         vocabulary = caption_stats(self.ctx.memory).vocabulary
         things = [self._as_captions_say(t, vocabulary) for t in q.things]
-        grounded = list(dict.fromkeys(g for t in things if (g := _grounded_part(t, vocabulary))))
-        if len(grounded) >= 2 and grounded != things:
+        parts = {t: _grounded_part(t, vocabulary) for t in things}
+        # a thing said with an article ("a piano") is one the asker says is there: kept, for the
+        # memory's support to refuse; words the list took in have none ("in your footage")
+        grounded = list(dict.fromkeys(p or t for t, p in parts.items() if p or _with_article(q.text, t)))
+        if sum(p is not None for p in parts.values()) >= 2 and grounded != things:
             self.trace.note("note", f"grounded: the listed things the captions speak of are {grounded} (of {things})")
             things = grounded
         return q if things == q.things else replace(q, things=things)
@@ -193,6 +197,13 @@ class Grounding:
         if q.target_kind == TargetKind.NEED:
             return bool(q.alternatives) and max(stored, default=0.0) < SUPPORT_MATCH
         return q.target_kind == TargetKind.FIND
+
+
+def _with_article(question: str, item: str) -> bool:
+    """Is ``item`` said with an article or a number of its own ("a piano", "two pianos"), not as
+    the tail of another phrase ("a barrier side by side") or a possession ("your video")?"""
+    pattern = rf"\b(?:a|an|some|any|another|one|two|three|four|\d+)\s+{re.escape(item)}\b"
+    return re.search(pattern, question, re.IGNORECASE) is not None
 
 
 def _grounded_part(text: str, vocabulary: Any) -> str | None:

@@ -214,7 +214,7 @@ def _starts(toks: list[Token], i: int) -> bool:
     return _premodifier(toks[i], toks[i + 1] if i + 1 < len(toks) else None) and not _verb_at(toks, i + 1)
 
 
-_SUBJECTS = wordset("i you we they he she it there someone somebody anyone anybody everyone")
+_SUBJECTS = wordset("i you we they he she it there someone somebody anyone anybody everyone who")
 #: words that may stand between a subject and its verb
 _SUBJECT_FILLERS = frozenset(["last", "first", "just", "ever", "recently", "already", "once", "also", "have", "had"])
 

@@ -10,6 +10,7 @@ index fall back to dense retrieval and say so (``retrieval: "dense"``).
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 from ..store.base import Filter
@@ -23,6 +24,10 @@ from .timebounds import bound, call_window
 #: against "weighted" and dense alone on the hand-written suite and the simulated benchmark
 #: (benchmarks/fusion.py); see the README
 FUSION = "rrf"
+#: a target of several words is looked for among this many more fused hits, and the hits whose
+#: caption says it as written ("a blue locker", not "a grey locker and a blue barrel") come first:
+#: neither an embedding nor BM25 sees that the colour is the locker's
+PHRASE_POOL = 3
 
 SCHEMA: dict[str, Any] = {
     "type": "object",
@@ -54,7 +59,11 @@ def semantic_retrieval(
     store = ctx.memory.store
     hybrid = bool(getattr(store, "supports_text", False))
     if hybrid:
-        hits = store.hybrid_search(vector, target, k, search_filter, fusion=FUSION)  # type: ignore[attr-defined]
+        phrase = _phrase(target)
+        pool = k * PHRASE_POOL if phrase else k
+        hits = store.hybrid_search(vector, target, pool, search_filter, fusion=FUSION)  # type: ignore[attr-defined]
+        if phrase:  # a stable sort: the fused order within each group
+            hits = sorted(hits, key=lambda h: not _says(h.record.caption, phrase))[:k]
     else:
         hits = store.search(vector, k, search_filter)
     records = [h.record for h in hits]
@@ -71,6 +80,21 @@ def semantic_retrieval(
         for h, c in zip(hits, checks, strict=True)
     )
     return SsrResult(target, candidates, "hybrid" if hybrid else "dense")
+
+
+def _phrase(target: str) -> str | None:
+    """The target's words as a caption would write them, when there are several and it is no name
+    (a place's name is looked up by how captions name it, not by word order); else None."""
+    if any(w[:1].isupper() for w in target.split()):
+        return None
+    words = re.findall(r"[a-z0-9]+", target.lower())
+    return " ".join(words) if len(words) > 1 else None
+
+
+def _says(caption: str, phrase: str) -> bool:
+    """Does ``caption`` say ``phrase`` word for word (its last word in the plural too)?"""
+    text = " " + " ".join(re.findall(r"[a-z0-9]+", caption.lower())) + " "
+    return any(f" {form} " in text for form in (phrase, phrase + "s", phrase + "es"))
 
 
 def _dense(hit: Any, hybrid: bool) -> float | None:

@@ -95,6 +95,8 @@ _COME_ACROSS = re.compile(
     r"(?:seen|spotted|noticed|found|come\s+across|run\s+into|passed)\b",
     F,
 )
+#: verbs of holding a thing for others: "do they *have* ...", "who *keeps* ..." asks where it is
+_HOLDS = re.compile(r"(?:has|have|got|keeps?|sells?|stocks?|carry|carries|stores?)\b", F)
 #: "A or B?" (not "or not"): the answer names one of them
 _ALTERNATIVE = re.compile(r"\s(?:or|or\s+else)\s+(?!not\b)\w", F)
 #: "can I <verb> here / on this road": asks about the place the asker is at, not where to go
@@ -141,8 +143,10 @@ def _lead(s: str, embedded: bool = False) -> str | None:
             return POSITION  # "What do I use to put out a fire?": the thing that meets the need
         if kind == TEXT and m.group().lower() == "what" and _names_a_thing(s[m.end() :]):
             return POSITION  # "What sofa is the shortest walk from Room 143?": which one, where
-        if kind == TEXT and m.group().lower() in ("what", "name") and _names_a_place(s[m.end() :]):
-            return POSITION  # "What part of campus is this?", "Name the spot where ...": a place
+        if kind == TEXT and m.group().lower() in ("what", "name", "whose") and _names_a_place(s[m.end() :]):
+            return POSITION  # "What part of campus is this?", "Name the spot where ...", "whose office": a place
+        if kind == TEXT and m.group().lower() == "who" and _HOLDS.match(s[m.end() :].strip()):
+            return POSITION  # "Who keeps plasters on this campus?": where they are kept
         return kind
     return None
 
@@ -192,7 +196,9 @@ def _binary(s: str) -> str:
         return POSITION  # "Can I get water on the way?": a need, answered with a place
     if re.match(r"(?:can|could|would|will|might|may|shall)\s+you\b", s, F):
         return POSITION  # "Could you do me a favour and find ...", "might you know its whereabouts": a request
-    if re.match(r"(?:do|does)\s+(?:you|we|they|anyone|anybody|someone|somebody|people)\s+(?:have|got|keep|sell|stock)\b", s, F):
+    if re.match(r"(?:do|does)\s+(?:you|we|they|anyone|anybody|someone|somebody|people)\s+", s, F) and _HOLDS.match(
+        re.sub(r"^\w+\s+\w+\s+", "", s)
+    ):
         return POSITION  # "Do you have a charger?", "Do they have any snack machines ...?": where one is
     return BINARY
 

@@ -25,7 +25,9 @@ from ..words import (
     asks_nearest,
     colour,
     lemma,
+    readings,
     tokens,
+    wordset,
 )
 from .common import INSTRUMENT_NEED, POLITE, TRAIL, F, clean_np, list_parts, split_list, strip_punct
 from .structure import OF_HEADS, PLACE_WORDS, head_of
@@ -176,6 +178,8 @@ _ATTRIBUTE = re.compile(
     r"size|logo|sticker|tag|shape|make))\s+(?:is|are|was|reads|says)\s+(?P<val>.+)$",
     F,
 )
+#: leading words that are a clause's subject: the word after them is its verb
+_SUBJECT_LEADS = wordset("who i you we")
 _FALLBACK_WORDS = re.compile(
     r"^(?:(?:what|where|which|who|how|is|are|was|were|can|could|do|does|did|would|will|please|tell|me|about|"
     r"show|there|i|you|we)\b\s*)+",
@@ -415,7 +419,13 @@ def antecedents(context: list[str]) -> list[str]:
 
 def fallback(text: str) -> str:
     """The question's noun phrase when no rule named one ("" when there is none)."""
-    s = clean_np(_FALLBACK_WORDS.sub("", strip_punct(text)))
+    bare = strip_punct(text)
+    lead = _FALLBACK_WORDS.match(bare)
+    s = bare[lead.end() :] if lead else bare
+    words = s.split(" ", 1)
+    if lead and lead.group().split()[-1].lower() in _SUBJECT_LEADS and len(words) > 1 and "VERB" in readings(words[0].lower()):
+        s = words[1]  # "who *keeps* plasters": the subject's verb, not a thing
+    s = clean_np(s)
     phrase = noun_phrase(s)
     return phrase.text if phrase is not None else s
 
