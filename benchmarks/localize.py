@@ -25,8 +25,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from metamemory.backends.boxes import Box
 from metamemory.camera import CameraModel, world_from_optical
-from metamemory.localize.boxes import Box
 from metamemory.localize.fuse import localize
 from metamemory.localize.observe import FrameObservation
 from metamemory.localize.triangulate import bearing_ray, triangulate

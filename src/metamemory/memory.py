@@ -3,7 +3,10 @@
 :class:`Memory` is a :class:`~metamemory.memory_dir.MemoryDir` (the stored memory) that also
 answers questions (:meth:`Memory.ask`, the LLM agent or the offline planner with SSR, SRR and MI)
 and builds itself from a recording (:meth:`Memory.build`). Everything below it — the tools, the
-agent, the build pipeline — works on the storage class, so the arrows point down.
+agent, the build pipeline — works on the storage class, so the arrows point down. A memory served
+by ``metamemory serve`` is asked from another process with
+:func:`metamemory.serve.client.connect`, on the client side: this module imports nothing of
+``serve``.
 """
 
 from __future__ import annotations
@@ -18,7 +21,6 @@ if TYPE_CHECKING:
 
     from .backends.base import LLM, VLM, Embedder
     from .building.pipeline import BuildStats
-    from .serve.client import RemoteMemory
     from .types import Answer
 
 __all__ = ["DEFAULT_STORE_FILE", "FORMAT_VERSION", "IMAGES_DIR", "META_FILE", "TOPOMAP_FILE", "Memory"]
@@ -59,17 +61,6 @@ class Memory(MemoryDir):
 
             self._default_vlm = open_models(self, Settings())[0]
         return self._default_vlm
-
-    @staticmethod
-    def connect(url: str, token: str | None = None) -> RemoteMemory:
-        """A memory served by ``metamemory serve`` at ``url``: ``.ask(question, at=None)`` returns
-        the answer's JSON (what ``ask --json`` prints), ``.status()`` the server's status. ``token``
-        defaults to ``$METAMEMORY_TOKEN``. Needs nothing but the standard library (no store, no
-        models in this process)."""
-        from .serve.client import RemoteMemory
-        from .serve.security import client_token
-
-        return RemoteMemory(url, token if token is not None else client_token(None))
 
     @classmethod
     def build(

@@ -420,7 +420,7 @@ class MemoryDir:
     def _check_not_in_use(self, path: Path) -> None:
         from .store import lite
 
-        if str(path) in lite._LITE or (path.exists() and lite.locked_elsewhere(path)):
+        if lite.open_here(path) or (path.exists() and lite.locked_elsewhere(path)):
             raise lite.busy(path)
 
     def remove_temporary_files(self, min_age: float = 0.0) -> int:

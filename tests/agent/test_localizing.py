@@ -10,11 +10,11 @@ import math
 import numpy as np
 import pytest
 
+from metamemory.backends.boxes import Box
 from metamemory.backends.fake import ScriptedVLM
 from metamemory.backends.registry import resolve
 from metamemory.building.pipeline import build_memory
 from metamemory.camera import CameraModel, world_from_optical
-from metamemory.localize.boxes import Box
 from metamemory.memory import Memory
 from metamemory.recordings import open_recording
 from recording_fixtures import write_depth_recording
@@ -113,7 +113,7 @@ def test_a_runner_up_whose_thing_meets_the_relation_better_answers_instead(memor
     """The planner ranked where the robot stood; "nearest to (8, 0.8)" is about where things are:
     the runner-up segment saw a thing there, the best one a thing 3 m away."""
     from metamemory.agent.localizing import localize_answer
-    from metamemory.agent.planner import Relation
+    from metamemory.agent.relations import Relation
 
     def boxes(request):
         return _boxes(request, THING if request.record.segment_index == 0 else THING2, label="")
@@ -174,7 +174,7 @@ def test_a_landmark_is_found_where_its_frames_show_it_not_where_the_camera_stood
 
 
 def test_a_direction_relation_counts_the_degrees_outside_its_cone():
-    from metamemory.agent.planner import Relation
+    from metamemory.agent.relations import Relation
 
     south = Relation("direction", origin=(0.0, 0.0), direction="south")
     assert south.value((0.0, -10.0)) == pytest.approx(10.0)

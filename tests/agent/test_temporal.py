@@ -373,7 +373,7 @@ def test_a_short_window_is_read_whole_before_a_no(memory, monkeypatch):
     """Retrieval ranks whole captions and may miss one that names the thing: a window of at most
     READ_WHOLE_MAX memories is checked one by one before answering "no"; a longer one is not."""
     from metamemory.agent.planner import RulePlanner
-    from metamemory.agent.temporal import READ_WHOLE_MAX
+    from metamemory.agent.sightings import READ_WHOLE_MAX
 
     monkeypatch.setattr(RulePlanner, "gather", lambda self, queries, around=None, probe=None: [])
     assert N > READ_WHOLE_MAX >= 20

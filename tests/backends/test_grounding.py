@@ -13,10 +13,10 @@ import pytest
 from PIL import Image
 
 from metamemory.backends.base import FrameView, GroundingRequest
+from metamemory.backends.boxes import Box
 from metamemory.backends.fake import ScriptedFailure, ScriptedVLM
 from metamemory.backends.openai_compat import OpenAIVLM
 from metamemory.errors import BackendError, MalformedReplyError
-from metamemory.localize.boxes import Box
 from metamemory.types import MemoryRecord, Pose
 
 

@@ -107,12 +107,12 @@ def test_serve_starts_and_routes_on_a_memory_with_a_poisoned_topomap(hand_memory
     ],
 )
 def test_damaged_word_statistics_are_computed_again(hand_memory, content) -> None:
-    from metamemory.tools import context
+    from metamemory.tools import caption_words as context
 
     path = hand_memory.root / context.STATS_FILE
     count = hand_memory.store.count()
     path.write_text(content.replace("COUNT", str(count)))
-    context._STATS.clear()
+    context.CAPTION_STATS.clear()
     stats = context.caption_stats(hand_memory)
     assert stats.idf and all(isinstance(v, float) and math.isfinite(v) for v in stats.idf.values())
     assert all(isinstance(v, int) and v > 0 for v in stats.vocabulary.values())

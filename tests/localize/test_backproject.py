@@ -12,10 +12,10 @@ import math
 import numpy as np
 import pytest
 
+from metamemory.backends.boxes import Box
 from metamemory.camera import CameraModel
 from metamemory.localize import backproject
 from metamemory.localize.backproject import backproject_box, nearest_mode
-from metamemory.localize.boxes import Box
 from metamemory.localize.observe import FrameObservation
 from metamemory.types import Pose
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from test_backproject import FLOOR, Aabb, box_of, make_camera, render
 
-from metamemory.localize.boxes import Box
+from metamemory.backends.boxes import Box
 from metamemory.localize.fuse import localize
 from metamemory.localize.observe import FrameObservation
 from metamemory.types import Pose

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from metamemory.backends.boxes import Box
 from metamemory.camera import CameraModel, world_from_optical
-from metamemory.localize.boxes import Box
 from metamemory.localize.observe import FrameObservation
 from metamemory.localize.triangulate import MIN_UNCERTAINTY, bearing_ray, triangulate
 from metamemory.types import Pose

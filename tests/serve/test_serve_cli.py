@@ -119,15 +119,14 @@ def test_ask_server_that_is_down_is_one_line_or_an_answer_shaped_json(capsys):
     assert main(["ask", "Where is the gym?", "--server", "ftp://x"]) == 2
 
 
-def test_memory_connect_gives_a_remote_memory_that_hides_its_token(monkeypatch):
-    from metamemory import Memory
-    from metamemory.serve.client import RemoteMemory
+def test_connect_gives_a_remote_memory_that_hides_its_token(monkeypatch):
+    from metamemory.serve.client import RemoteMemory, connect
 
-    remote = Memory.connect("http://127.0.0.1:8765/", token=TOKEN)
+    remote = connect("http://127.0.0.1:8765/", token=TOKEN)
     assert isinstance(remote, RemoteMemory) and remote.url == "http://127.0.0.1:8765"
     assert TOKEN not in repr(remote)
     monkeypatch.setenv("METAMEMORY_TOKEN", TOKEN)
-    assert Memory.connect("http://127.0.0.1:8765")._token == TOKEN
+    assert connect("http://127.0.0.1:8765")._token == TOKEN
 
 
 def test_a_remote_answer_prints_as_a_local_one(hand_memory):

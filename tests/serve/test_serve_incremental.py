@@ -18,14 +18,14 @@ HAND_COUNT = 96
 
 
 def _rescan(memory):
-    from metamemory.tools.context import _all_captions, _compute_stats
+    from metamemory.tools.caption_words import all_captions, compute_stats
 
-    return _compute_stats(_all_captions(memory.store))
+    return compute_stats(all_captions(memory.store))
 
 
 def test_word_counts_equal_the_tools_statistics():
     from metamemory.serve.wordstats import WordCounts
-    from metamemory.tools.context import _compute_stats
+    from metamemory.tools.caption_words import compute_stats
 
     captions = [
         "a red chair by the door",
@@ -37,29 +37,27 @@ def test_word_counts_equal_the_tools_statistics():
     counts = WordCounts()
     counts.add(captions[:2])
     counts.add(captions[2:])
-    stats, full = counts.stats(), _compute_stats(captions)
+    stats, full = counts.stats(), compute_stats(captions)
     assert stats.idf == full.idf and stats.vocabulary == full.vocabulary
 
 
 def test_writes_update_the_word_statistics_without_a_rescan(service, monkeypatch):
-    from metamemory.tools import context
+    from metamemory.tools import caption_words
 
     service.warm_up()
     calls = []
-    real = context._compute_stats
-    monkeypatch.setattr(context, "_compute_stats", lambda captions: calls.append(1) or real(captions))
+    real = caption_words.compute_stats
+    monkeypatch.setattr(caption_words, "compute_stats", lambda captions: calls.append(1) or real(captions))
     service.add_segments([entry(i, f"a tall {['red', 'green'][i % 2]} kiosk number {i}") for i in range(4)])
     service.add_segments([entry(9, "a vending machine")])
-    got = context.caption_stats(service.opened)
+    got = caption_words.caption_stats(service.opened)
     assert calls == []  # filed by the writes: no ask rescans the captions
-    monkeypatch.setattr(context, "_compute_stats", real)
+    monkeypatch.setattr(caption_words, "compute_stats", real)
     full = _rescan(service.opened)
     assert got.idf == full.idf and got.vocabulary == full.vocabulary
     assert "kiosk" in got.vocabulary
     # only the current statistics of this memory are kept
-    assert [k for k in context._STATS if k[0] == str(service.opened.root)] == [
-        (str(service.opened.root), HAND_COUNT + 5)
-    ]
+    assert caption_words.CAPTION_STATS.counts(str(service.opened.root)) == [HAND_COUNT + 5]
 
 
 def test_a_failed_write_withdraws_its_word_statistics(service, monkeypatch):
@@ -67,7 +65,7 @@ def test_a_failed_write_withdraws_its_word_statistics(service, monkeypatch):
 
     from metamemory.errors import StoreError
     from metamemory.serve.errors import IngestFailedError
-    from metamemory.tools import context
+    from metamemory.tools import caption_words
 
     service.warm_up()
     store = service.opened.store
@@ -78,10 +76,10 @@ def test_a_failed_write_withdraws_its_word_statistics(service, monkeypatch):
     monkeypatch.setattr(store, "add", broken)
     with pytest.raises(IngestFailedError):
         service.add_segments([entry(1, "a golden harp")])
-    assert (str(service.opened.root), HAND_COUNT + 1) not in context._STATS
+    assert caption_words.CAPTION_STATS.get(str(service.opened.root), HAND_COUNT + 1) is None
     monkeypatch.undo()
     service.add_segments([entry(2, "a silver flute")])  # counted again from the store
-    got = context.caption_stats(service.opened)
+    got = caption_words.caption_stats(service.opened)
     assert "harp" not in got.vocabulary and "flute" in got.vocabulary
     assert got.idf == _rescan(service.opened).idf
 

@@ -20,7 +20,7 @@ from metamemory.sim.files import iter_visibility, load_world, write_world
 from metamemory.sim.record import odometry_line
 from metamemory.sim.sensor import Sensor
 from metamemory.sim.vocabulary import display_kind
-from metamemory.sim.world import _Placer
+from metamemory.sim.world import Placer
 
 SEED = 1
 
@@ -77,7 +77,7 @@ def test_moved_things_land_on_free_spots_by_the_generators_rules(medium2):
     prev = medium2.previous
     moved = [o for o in medium2.objects if medium2.changes.get(o.id) == "moved"]
     was = {o.id: o for o in prev.objects}
-    placer = _Placer(medium2, np.random.default_rng(0))
+    placer = Placer(medium2, np.random.default_rng(0))
     rooms = {r.name: r for r in medium2.rooms}
     for o in moved:
         placer.placed = [p for p in medium2.objects if p.id != o.id]

@@ -15,15 +15,17 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from ..tools.results import Candidate
+from .plan_result import PlanResult
 
 if TYPE_CHECKING:
     from ..language.parse import ParsedQuestion
-    from .planner import PlanResult, RulePlanner
+    from ..tools.context import ToolContext
+    from ..trace import Trace
 
 #: radius (m) within which co-occurring things count as one place
 PLACE_RADIUS = 4.5
@@ -35,6 +37,22 @@ SRR_K = 6
 #: the things become extra candidate places
 JOINT_K = 10
 JOINT_PLACES = 3
+
+class Searcher(Protocol):
+    """What a local question asks of the planner (:class:`.planner.RulePlanner` is one)."""
+
+    ctx: ToolContext
+    trace: Trace
+    refuse: bool
+
+    def ssr(self, target: str, k: int | None = None) -> list[Candidate]: ...
+
+    def lookup(self, target: str, k: int | None = None) -> list[Candidate]: ...
+
+    def srr(self, x: float, y: float, radius: float, target: str, k: int | None = None) -> list[Candidate]: ...
+
+    def thing_supported(self, thing: str, hits: list[Candidate]) -> bool: ...
+
 
 Support = dict[int, tuple[Candidate, int, float]]  # thing index -> (memory, support 1..2, semantic)
 Evidence = list[tuple[int, Candidate, int, float]]  # (thing, memory, support, semantic)
@@ -52,9 +70,8 @@ def strength(evidence: Evidence, thing: int, centre: tuple[float, float]) -> flo
     return 1.0 if len(near) >= 2 else 0.5
 
 
-def answer_local(planner: RulePlanner, q: ParsedQuestion) -> PlanResult:
+def answer_local(planner: Searcher, q: ParsedQuestion) -> PlanResult:
     from ..types import NOT_SEEN
-    from .planner import PlanResult
     from .scoring import not_seen_text
 
     things = q.things
@@ -127,7 +144,7 @@ def answer_local(planner: RulePlanner, q: ParsedQuestion) -> PlanResult:
     return PlanResult((x, y), ids, f"{count} of {len(things)} things verified within {PLACE_RADIUS} m")
 
 
-def _joint_places(planner: RulePlanner, things: list[str], together: Callable[[Candidate], int]) -> list[Candidate]:
+def _joint_places(planner: Searcher, things: list[str], together: Callable[[Candidate], int]) -> list[Candidate]:
     """Memories whose captions name two or more of ``things``, from one unchecked SSR over the
     whole list (BM25 and the embedding both favour a caption naming more of them), most named first."""
     if len(things) < 2:
@@ -138,7 +155,7 @@ def _joint_places(planner: RulePlanner, things: list[str], together: Callable[[C
 
 
 def _supported(
-    planner: RulePlanner, index: int, thing: str, hits: list[Candidate]
+    planner: Searcher, index: int, thing: str, hits: list[Candidate]
 ) -> list[tuple[int, Candidate, int, float]]:
     """Each verified hit with its support (verified, plus 1 when its text names the thing) and
     semantic match."""

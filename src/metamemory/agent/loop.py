@@ -13,7 +13,7 @@ ignored. ``max_model_calls`` is a budget for the whole question, the loop's own 
 the model calls its tools make (a VLM checking candidates, an LLM ranking them, counted from the
 ``usage`` of ``llm`` and of the ``counted`` backends); it is checked before every LLM call and
 every tool call, so a run stops at most one tool call past it, with a reason that says so.
-Model text quoted in feedback and errors is clipped (:func:`~metamemory.backends.base.clip`).
+Model text quoted in feedback and errors is clipped (:func:`~metamemory.quoting.clip`).
 """
 
 from __future__ import annotations
@@ -24,10 +24,11 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-from ..backends.base import LLM, Backend, ToolCall, clip
+from ..backends.base import LLM, Backend, ToolCall
 from ..errors import MalformedReplyError, MetamemoryError
 from ..language.parse.kind import KINDS, POSITION
 from ..prompts import load_prompt
+from ..quoting import clip
 from ..tools.base import Tool, ToolError
 from ..tools.schema import check_arguments
 from ..trace import ModelCallRecord, ToolCallRecord, Trace

@@ -17,10 +17,11 @@ import math
 from typing import TYPE_CHECKING
 
 from ..types import BinaryValue, recording_of
+from .sightings import corroborated, sightings
+from .timeline import Clock, KindResult, stored_between, window_text
 
 if TYPE_CHECKING:
     from .planner import RulePlanner
-    from .temporal import Clock, KindResult
 
 #: slower than this (m/s) between two memories is standing still (walking is about 1 m/s; a
 #: position estimate drifts a few centimetres a second)
@@ -36,8 +37,6 @@ def stops(
 ) -> list[tuple[float, float, float, float, list[str]]]:
     """The stops in ``window``: (start, end, x, y, ids) each, from the stored poses (and ``here``
     at ``now``, the asker's stated pose)."""
-    from .temporal import stored_between
-
     ids, xyz, times = stored_between(planner.ctx.memory, window)
     poses = [
         (float(t), float(p[0]), float(p[1]), i, recording_of(i)) for i, p, t in zip(ids, xyz, times, strict=True)
@@ -75,16 +74,14 @@ def answer_stop(
 ) -> KindResult:
     """Whether the robot stopped in ``window`` (near ``place``, the one the question names, if any:
     ``Question.time.stop``)."""
-    from .temporal import KindResult, _corroborated, _span, sightings
-
     found = stops(planner, window, here, clock.unix)
-    where = _span(window, clock)
+    where = window_text(window, clock)
     if not found:
         return KindResult(BinaryValue(False), [], f"the poses show no stop (slower than {STOP_SPEED} m/s) in {where}")
     if place is None:
         start, end, _, _, ids = found[-1]
         return KindResult(BinaryValue(True), ids[:3], f"stopped for {end - start:.0f} s in {where} ({len(found)} stop(s))")
-    seen = _corroborated(planner, sightings(planner, [place], window), place)
+    seen = corroborated(planner, sightings(planner, [place], window), place)
     near = [s for s in found if any(math.dist((s[2], s[3]), c.position) <= STOP_NEAR_M for c in seen)]
     if near:
         start, end, _, _, ids = near[-1]

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 from ..compass import unit_vector
@@ -33,9 +33,10 @@ from ..tools.ssr import semantic_retrieval
 from ..topomap import bearing_deg
 from ..trace import Trace
 from ..types import NOT_SEEN
-from .change import Standing, choose_standing
+from .change import choose_standing
 from .grounding import Grounding
-from .relations import Place, Relation, angle_outside, relation_of, runners_up_of, straight, walk
+from .plan_result import PlanResult
+from .relations import Place, angle_outside, relation_of, runners_up_of, straight, walk
 from .scoring import CORROBORATING_MATCH, Scored, not_seen_text, score, support_terms, supported, tier
 
 #: the radius (m) within which SRR looks for a nearer one than the best found: the nearest verified
@@ -58,23 +59,6 @@ TRACE_SCORED = 10
 MAX_RUNNERS_UP = 2
 #: a landmark the VLM localised more than this far (m) from the memories that show it is not moved
 MAX_LANDMARK_SHIFT_M = 15.0
-
-
-@dataclass
-class PlanResult:
-    position: tuple[float, float] | None
-    evidence_ids: list[str] = field(default_factory=list)
-    reasoning: str = ""
-    reason: str = ""
-    #: landmarks located while answering, by role ("start", "end", "landmark")
-    landmarks: dict[str, tuple[float, float]] = field(default_factory=dict)
-    parsed: ParsedQuestion | None = None
-    #: the next best verified candidates (ids, best first) and the spatial relation the question
-    #: asked for, so localisation can weigh the things they saw by the same relation
-    runners_up: list[str] = field(default_factory=list)
-    relation: Relation | None = None
-    #: whether the answer's sighting still stands, in a memory of several visits (else None)
-    standing: Standing | None = None
 
 
 class RulePlanner(Grounding):

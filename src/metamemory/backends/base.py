@@ -11,7 +11,7 @@ Every backend counts its calls and tokens in ``usage`` so traces can report cost
 
 Hostile or broken input stays bounded here: every embedder sees each text cut to
 :data:`MAX_EMBED_CHARS` characters (a 50 MB caption once took 70 s and 7 GB to tokenise), and
-error messages quote at most :data:`QUOTE_LIMIT` characters of a model's reply (:func:`clip`).
+error messages quote at most :data:`~metamemory.quoting.QUOTE_LIMIT` characters of a model's reply (:func:`~metamemory.quoting.clip`).
 """
 
 from __future__ import annotations
@@ -23,37 +23,21 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import jsonio
 from ..errors import MalformedReplyError
-from ..localize.boxes import parse_grounding_reply
 from ..prompts import load_prompt
+from ..quoting import clip
+from .boxes import parse_grounding_reply
 
 if TYPE_CHECKING:
     import numpy as np
     from PIL.Image import Image
 
     from ..camera import CameraModel
-    from ..localize.boxes import Box
     from ..types import MemoryRecord, Pose
+    from .boxes import Box
 
 #: longest text (characters) any embedder is given; longer texts are cut first. Embedding models
 #: read at most a few thousand tokens (MiniLM 256, OpenAI's 8191), so this changes no real caption.
 MAX_EMBED_CHARS = 8192
-#: most characters of a model's reply an error message quotes
-QUOTE_LIMIT = 300
-
-
-def clip(text: Any, limit: int = QUOTE_LIMIT) -> str:
-    """``text`` for an error message: at most ``limit`` characters, control characters escaped.
-
-    A reply of megabytes must not become a message of megabytes, and escape sequences in it must
-    not reach a terminal through a log line.
-    """
-    text = text if isinstance(text, str) else str(text)
-    cut = text[:limit]
-    if not cut.isprintable():
-        cut = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in cut)
-    return cut if len(text) <= limit else f"{cut}... ({len(text)} characters in all)"
-
-
 def truncate_texts(texts: list[str], limit: int = MAX_EMBED_CHARS) -> list[str]:
     """``texts`` with each one cut to ``limit`` characters (see :data:`MAX_EMBED_CHARS`)."""
     return [t if len(t) <= limit else t[:limit] for t in texts]
@@ -336,7 +320,7 @@ class ChatVLM(VLM):
     def ground(self, request: GroundingRequest) -> list[list[Box]]:
         """One chat call per available image asking for the target's boxes as JSON (the way
         Qwen2.5-VL is prompted for grounding), each reply read by
-        :func:`~metamemory.localize.boxes.parse_grounding_reply`; a box without a label gets the
+        :func:`~metamemory.backends.boxes.parse_grounding_reply`; a box without a label gets the
         target as its label."""
         out: list[list[Box]] = []
         for index, image in enumerate(request.images):

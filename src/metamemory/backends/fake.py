@@ -34,8 +34,8 @@ if TYPE_CHECKING:
     import numpy as np
     from PIL.Image import Image
 
-    from ..localize.boxes import Box
     from ..types import MemoryRecord
+    from .boxes import Box
 
 DEFAULT_DIMENSION = 64
 _WORD = re.compile(r"[a-z0-9]+")

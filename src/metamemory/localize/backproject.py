@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .boxes import Box
+from ..backends.boxes import Box
 from .estimate import Estimate
 from .observe import FrameObservation
 

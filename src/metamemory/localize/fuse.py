@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from ..backends.boxes import Box
 from .backproject import backproject_box
-from .boxes import Box
 from .estimate import Estimate
 from .observe import FrameObservation
 from .triangulate import ray3, triangulate

@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..backends.boxes import Box
 from ..camera import CameraModel, world_from_optical
 from ..types import Pose
-from .boxes import Box
 
 
 @dataclass

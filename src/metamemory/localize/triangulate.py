@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .boxes import Box
+from ..backends.boxes import Box
 from .estimate import Estimate
 from .observe import FrameObservation
 

@@ -1,4 +1,5 @@
-"""Asking a running ``metamemory serve`` from another process: :class:`RemoteMemory`.
+"""Asking a running ``metamemory serve`` from another process: :func:`connect` gives a
+:class:`RemoteMemory`.
 
 Standard library only (``urllib``): ``metamemory ask --server URL`` must start and answer in well
 under a second, without numpy, the store or any model. The replies are the server's JSON, the
@@ -35,6 +36,16 @@ class RemoteError(MetamemoryError):
 class UnreachableError(MetamemoryError):
     """The server could not be reached or did not answer (down, restarting, a lost reply): a
     request that is safe to repeat may be sent again later."""
+
+
+def connect(url: str, token: str | None = None) -> RemoteMemory:
+    """A memory served by ``metamemory serve`` at ``url``: ``.ask(question, at=None)`` returns the
+    answer's JSON (what ``ask --json`` prints), ``.status()`` the server's status. ``token``
+    defaults to ``$METAMEMORY_TOKEN``. Needs nothing but the standard library (no store, no models
+    in this process)."""
+    from .security import client_token
+
+    return RemoteMemory(url, token if token is not None else client_token(None))
 
 
 class RemoteMemory:
@@ -202,4 +213,4 @@ def _value_view(kind: str, answer: dict[str, Any]) -> Any:
     return SimpleNamespace(describe=lambda: text)
 
 
-__all__ = ["DEFAULT_TIMEOUT", "RemoteError", "RemoteMemory", "UnreachableError", "answer_view"]
+__all__ = ["DEFAULT_TIMEOUT", "RemoteError", "RemoteMemory", "UnreachableError", "answer_view", "connect"]

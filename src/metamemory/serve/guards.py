@@ -49,7 +49,7 @@ async def send_json(
     await send({"type": "http.response.body", "body": data})
 
 
-def _header(scope: Scope, name: bytes) -> str | None:
+def request_header(scope: Scope, name: bytes) -> str | None:
     for key, value in scope.get("headers", []):
         if key.lower() == name:
             return value.decode("latin-1")
@@ -86,7 +86,7 @@ class BearerAuth:
         if scope["type"] != "http" or scope.get("method") == "OPTIONS" or self._public(scope.get("path", "")):
             await self.app(scope, receive, send)
             return
-        header = _header(scope, b"authorization") or ""
+        header = request_header(scope, b"authorization") or ""
         scheme, _, given = header.partition(" ")
         if scheme.lower() != "bearer" or not token_matches(given.strip(), self.token):
             detail = (
@@ -125,7 +125,7 @@ class BodyLimit:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        length = _header(scope, b"content-length")
+        length = request_header(scope, b"content-length")
         if length is not None:
             if not length.strip().isdigit():
                 await send_json(
@@ -215,4 +215,4 @@ class CatchAll:
                 )
 
 
-__all__ = ["MAX_BODY_BYTES", "BearerAuth", "BodyLimit", "CatchAll"]
+__all__ = ["MAX_BODY_BYTES", "BearerAuth", "BodyLimit", "CatchAll", "request_header"]

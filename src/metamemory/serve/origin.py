@@ -23,7 +23,7 @@ from collections.abc import Iterable
 from typing import Any
 from urllib.parse import urlsplit
 
-from .guards import ASGIApp, _header, send_json
+from .guards import ASGIApp, request_header, send_json
 from .security import is_loopback
 
 #: the request bodies a write may have
@@ -82,7 +82,7 @@ class RequestOrigin:
         await send_json(send, status, {"error": code, "detail": detail})
 
     def _refusal(self, scope: Any) -> tuple[int, str, str] | None:
-        host = _header(scope, b"host") or ""
+        host = request_header(scope, b"host") or ""
         if self.hosts is not None and _hostname(host) not in self.hosts:
             return (
                 421,
@@ -90,7 +90,7 @@ class RequestOrigin:
                 f"this server does not answer for Host {host[:80]!r}; it answers for "
                 f"{', '.join(sorted(self.hosts))} (add names with --allowed-host)",
             )
-        origin = _header(scope, b"origin")
+        origin = request_header(scope, b"origin")
         if origin is not None and not self._origin_ok(origin, host):
             return (
                 403,
@@ -118,7 +118,7 @@ class WriteType:
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         if scope["type"] == "http" and scope.get("method") in _WRITES:
-            kind = (_header(scope, b"content-type") or "").split(";")[0].strip().lower()
+            kind = (request_header(scope, b"content-type") or "").split(";")[0].strip().lower()
             if kind not in WRITE_TYPES:
                 detail = (
                     "a write must be sent as application/json (or multipart/form-data for frames), "

@@ -238,7 +238,7 @@ class MemoryService:
         from ..agent import ask as _agent  # noqa: F401 - importing is the point
         from ..language.parse import parse_question
         from ..language.spelling import correct
-        from ..tools.context import caption_stats
+        from ..tools.caption_words import caption_stats
         from ..topomap import import_dependencies
 
         import_dependencies()

@@ -1,7 +1,7 @@
 """A served memory's caption word statistics, kept current by its writes instead of rescanned.
 
 The tools read the statistics (IDF for caption matching, the vocabulary for spelling) with
-:func:`metamemory.tools.context.caption_stats`, which keys them by the stored count and computes
+:func:`metamemory.tools.caption_words.caption_stats`, which keys them by the stored count and computes
 them from every caption when the count is new: 2-3 s at 100k memories, paid by the first ask after
 every write. :class:`LiveWordStats` keeps the counts behind them (each word's document frequency
 and occurrences) and, before a write stores its records, files the statistics of the memory as it
@@ -52,8 +52,8 @@ class WordCounts:
                 df[w] = df.get(w, 0) + times
 
     def stats(self) -> Any:
-        """The :class:`~metamemory.tools.context.CaptionStats` of the counted captions (copies)."""
-        from ..tools.context import CaptionStats
+        """The :class:`~metamemory.tools.caption_words.CaptionStats` of the counted captions (copies)."""
+        from ..tools.caption_words import CaptionStats
 
         return CaptionStats(idf_of(self.df, self.n), dict(self.vocabulary))
 
@@ -75,16 +75,16 @@ class LiveWordStats:
         return str(self._memory.root)
 
     def _count_all(self) -> WordCounts:
-        from ..tools.context import _all_captions
+        from ..tools.caption_words import all_captions
 
         counts = WordCounts()
-        counts.add(_all_captions(self._memory.store))
+        counts.add(all_captions(self._memory.store))
         return counts
 
     def before_write(self, captions: Sequence[str]) -> None:
         """File the statistics of the memory with ``captions`` added, under its count after the
         write (the count now + len(captions)); the asks until then keep the current ones."""
-        from ..tools import context
+        from ..tools.caption_words import CAPTION_STATS
 
         with self._lock:
             count = self._memory.store.count()
@@ -96,45 +96,35 @@ class LiveWordStats:
             counts = self._counts
             counts.add(captions)
             key = (self._root, counts.n)
-            stats = counts.stats()
-            with context._STATS_LOCK:
-                context._STATS[key] = stats
+            CAPTION_STATS.file(*key, counts.stats())
             self._filed = key
 
     def after_write(self, ok: bool) -> None:
         """The write ended: keep what was filed (dropping the older statistics of this memory),
         or withdraw it when the write failed or the count is not the one expected."""
-        from ..tools import context
+        from ..tools.caption_words import CAPTION_STATS
 
         with self._lock:
             key, self._filed = self._filed, None
             if key is None:
                 return
             count = self._memory.store.count() if ok else -1
-            with context._STATS_LOCK:
-                if ok and count == key[1]:
-                    for old in [k for k in context._STATS if k[0] == key[0] and k != key]:
-                        del context._STATS[old]
-                    return
-                context._STATS.pop(key, None)
+            if ok and count == key[1]:
+                CAPTION_STATS.keep_only(*key)
+                return
+            CAPTION_STATS.withdraw(*key)
             self._counts = None  # counted again from the store at the next write
 
     def save(self) -> None:
         """Write the current statistics to the memory's ``caption_words.json`` (a start then reads
         them instead of counting every caption)."""
-        from ..tools import context
+        from ..tools.caption_words import CAPTION_STATS
 
         with self._lock:
             counts = self._counts
             if counts is None or counts.n != self._memory.store.count():
                 return
-            key = (self._root, counts.n)
-            with context._STATS_LOCK:
-                stats = context._STATS.get(key)
-            if stats is not None:
-                from pathlib import Path
-
-                context._save_stats(Path(self._root) / context.STATS_FILE, counts.n, stats)
+            CAPTION_STATS.save(self._root, counts.n)
 
 
 __all__ = ["LiveWordStats", "WordCounts", "idf_of"]

@@ -3,7 +3,7 @@
 Memory has to cope with a world that changes between two visits, so day N is day N-1 with, of
 the movable objects present (:data:`~metamemory.sim.catalog.MOVABLE`), ``share`` changed:
 ``REMOVED_FRACTION`` of those taken away, the rest moved to a free spot found by the generator's
-own placement rules (the :class:`~metamemory.sim.world._Placer`), in another room that holds that
+own placement rules (the :class:`~metamemory.sim.world.Placer`), in another room that holds that
 kind ``OTHER_ROOM_P`` of the time, at least ``MIN_MOVE_M`` from where it stood. Objects of a
 look no other shares are picked more often (see :func:`_change_order`). Then
 ``ADDED_FRACTION`` of that count new ones appear in rooms that hold their kind. Everything else
@@ -25,7 +25,7 @@ import numpy as np
 
 from ._mw import SimError
 from .catalog import CONTENTS, KINDS, MOVABLE
-from .world import SimObject, World, _Placer
+from .world import Placer, SimObject, World
 
 REMOVED_FRACTION = 0.3
 ADDED_FRACTION = 1 / 3
@@ -76,7 +76,7 @@ def history_entry(day: int, obj: SimObject | None) -> dict[str, Any]:
 def _next_day(prev: World, share: float) -> World:
     day = prev.day + 1
     rng = np.random.default_rng([prev.seed, 2, day])
-    placer = _Placer(prev, rng)
+    placer = Placer(prev, rng)
     placer.counts = _id_counts(prev.objects + prev.gone)
     movable = [o for o in prev.objects if o.kind in MOVABLE]
     order = _change_order(movable, rng)
@@ -122,7 +122,7 @@ def _next_day(prev: World, share: float) -> World:
     )
 
 
-def _move(world: World, placer: _Placer, obj: SimObject, rng: np.random.Generator) -> bool:
+def _move(world: World, placer: Placer, obj: SimObject, rng: np.random.Generator) -> bool:
     """Move ``obj`` (in ``placer.placed``) to a free spot elsewhere; False when none is found."""
     kind = KINDS[obj.kind]
     others = [

@@ -45,7 +45,7 @@ from typing import Any
 
 from .catalog import MOVABLE
 from .files import load_world, write_questions_file
-from .questions import _room_ref, generate_questions
+from .questions import generate_questions, room_ref
 from .vocabulary import article, display_kind
 from .world import SimObject, World
 
@@ -307,7 +307,7 @@ def _how_long(
         stay = _stay_s(last, room)
         if stay < MIN_STAY_S:
             continue
-        q = _q("how_long", rng, room=_room_ref(room), when=_when(last.day, n))
+        q = _q("how_long", rng, room=room_ref(room), when=_when(last.day, n))
         e = {"category": "how_long", "question": q, "answer": [round(centre[0], 3), round(centre[1], 3)],
              "template": "time_in_room", "refs": [room], "answer_minutes": round(stay / 60.0, 4), "day": last.day}  # fmt: skip
         pools["today" if last.day == n else "earlier"].append(e)
@@ -339,7 +339,7 @@ def _did_you(truth: _Truth, rng: random.Random) -> dict[str, list[dict]]:
             if before and (len(before) < CLEAR_FRAMES or min(h[1] for h in before) > CLEAR_DISTANCE_M):
                 continue  # a glimpse: neither a clear yes nor a clear no
             oid = before[-1][2] if before else sorted(ids)[0]
-            q = _q(template, rng, a_noun=a_noun, room=_room_ref(room) if room else "")
+            q = _q(template, rng, a_noun=a_noun, room=room_ref(room) if room else "")
             e = {"category": "did_you", "question": q, "answer": list(truth.last_place(oid)), "template": template,
                  "refs": [oid] + ([room] if room else []), "answer_bool": bool(before), "day": truth.today.day}  # fmt: skip
             pools[f"{template}-{bool(before)}"].append(e)

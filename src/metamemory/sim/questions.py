@@ -134,7 +134,7 @@ class _Room:
     centroid: tuple[float, float]
 
 
-def _room_ref(name: str) -> str:
+def room_ref(name: str) -> str:
     """``"the Library"``, but ``"Room 101"`` and ``"Corridor 2"``."""
     if name[:1].isdigit() or re.search(r"[0-9]$", name):
         return name
@@ -282,7 +282,7 @@ def _clear_nearest(origin: tuple[float, float], objs: list[_Object]) -> _Object 
 def _landmarks(rooms: list[_Room], objects: list[_Object], signs: list[dict[str, Any]]) -> list[tuple]:
     """(phrase, (x, y), kind or None, ref) for every room, sign and uniquely described object."""
     marks: list[tuple[str, tuple[float, float], str | None, str]] = [
-        (_room_ref(r.name), r.centroid, None, r.name) for r in rooms
+        (room_ref(r.name), r.centroid, None, r.name) for r in rooms
     ]
     marks += [
         (f"the sign that reads '{s['text']}'", (s["x"], s["y"]), None, f"sign:{s['text']}") for s in signs
@@ -334,7 +334,7 @@ def _global(
             if d2 - d1 < max(ROUTE_MARGIN_M, ROUTE_MARGIN_FRACTION * length):
                 continue
             q = _phrase(
-                rng, "on_route", kind=kind, a_kind=article(kind), a=_room_ref(ra.name), b=_room_ref(rb.name)
+                rng, "on_route", kind=kind, a_kind=article(kind), a=room_ref(ra.name), b=room_ref(rb.name)
             )
             out["on_route"].append(
                 _Instance("on_route", q, (best.x, best.y), [best.id, ra.name, rb.name], best.id)

@@ -238,7 +238,7 @@ def _generate(size: str, seed: int) -> World:
 # --- furnishing -----------------------------------------------------------------------------------
 
 
-class _Placer:
+class Placer:
     def __init__(self, world: World, rng: np.random.Generator) -> None:
         self.world = world
         self.rng = rng
@@ -324,7 +324,7 @@ def _plate(rng: np.random.Generator) -> str:
 
 
 def _furnish(world: World, rng: np.random.Generator) -> None:
-    placer = _Placer(world, rng)
+    placer = Placer(world, rng)
     streets = [r for r in world.rooms if r.type == "street"]
     bus_rooms = {streets[0].name, streets[-1].name} if streets else set()
     for room in world.rooms:

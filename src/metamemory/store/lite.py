@@ -135,6 +135,11 @@ def _lock_file(path: Path) -> Path:
     return path.parent / f".{path.name}.lock"  # where milvus-lite's server takes its lock
 
 
+def open_here(path: str | Path) -> bool:
+    """Whether this process holds the Milvus Lite file at ``path`` open."""
+    return str(path) in _LITE
+
+
 def locked_elsewhere(path: Path) -> bool:
     """Whether another process's Milvus Lite server holds the file's lock.
 

@@ -7,14 +7,14 @@ pass anything with those four.
 
 from __future__ import annotations
 
-import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from ..types import MemoryRecord
-from .caption_match import CaptionMatch, idf_table, match_captions
+from .caption_match import CaptionMatch, match_captions
+from .caption_words import STATS_FILE, CaptionStats, caption_stats
 from .results import Check
 
 if TYPE_CHECKING:
@@ -39,105 +39,6 @@ class MemoryView(Protocol):
     def topomap(self) -> TopoMap: ...
 
     def last_position(self) -> tuple[float, float] | None: ...
-
-
-@dataclass
-class CaptionStats:
-    """Word statistics of a memory's captions: rarity (IDF) for matching, vocabulary for spelling."""
-
-    idf: dict[str, float]
-    vocabulary: dict[str, int]
-
-
-_STATS: dict[tuple[str, int], CaptionStats] = {}
-_STATS_LOCK = threading.Lock()
-
-
-#: where a memory directory keeps its caption statistics (rebuilt when the memory's size changes)
-STATS_FILE = "caption_words.json"
-
-
-def caption_stats(memory: MemoryView) -> CaptionStats:
-    """Statistics of all captions of ``memory``: computed once per memory size, kept in the
-    process and in ``MEMDIR/caption_words.json`` (a scan of 100k captions takes seconds; a cold
-    ``ask`` should not pay it)."""
-    store = memory.store
-    count = store.count()
-    key = (str(memory.root), count)
-    with _STATS_LOCK:
-        if key in _STATS:
-            return _STATS[key]
-    path = Path(memory.root) / STATS_FILE
-    stats = _load_stats(path, count)
-    if stats is None:
-        stats = _compute_stats(_all_captions(store))
-        _save_stats(path, count, stats)
-    with _STATS_LOCK:
-        _STATS[key] = stats
-    return stats
-
-
-def _compute_stats(captions: list[str]) -> CaptionStats:
-    from ..language.words import tokens
-
-    vocabulary: dict[str, int] = {}
-    for c in captions:
-        for t in tokens(c):
-            vocabulary[t] = vocabulary.get(t, 0) + 1
-    return CaptionStats(idf_table(captions), vocabulary)
-
-
-def _load_stats(path: Path, count: int) -> CaptionStats | None:
-    """The saved statistics when they are of ``count`` captions and sound; None otherwise (absent,
-    stale, or damaged: then they are computed again, a damaged file with a warning)."""
-    import json
-    import logging
-    import math
-
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        return None
-    except (OSError, ValueError) as exc:
-        logging.getLogger(__name__).warning("%s is unreadable (%s); computing it again", path, exc)
-        return None
-    if not isinstance(data, dict) or data.get("count") != count:
-        return None
-    idf, vocabulary = data.get("idf"), data.get("vocabulary")
-    sound = (
-        isinstance(idf, dict)
-        and isinstance(vocabulary, dict)
-        and all(
-            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
-            for v in idf.values()
-        )
-        and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in vocabulary.values())
-    )
-    if not sound:
-        logging.getLogger(__name__).warning(
-            "%s holds values that are not word statistics; computing it again", path
-        )
-        return None
-    return CaptionStats({str(k): float(v) for k, v in idf.items()}, dict(vocabulary))
-
-
-def _save_stats(path: Path, count: int, stats: CaptionStats) -> None:
-    import contextlib
-
-    from ..atomic import write_json
-
-    with contextlib.suppress(OSError):  # a read-only memory: the statistics live in this process only
-        write_json(path, {"count": count, "idf": stats.idf, "vocabulary": stats.vocabulary}, prefix=".caption_words.")
-
-
-def _all_captions(store: MemoryStore) -> list[str]:
-    if hasattr(store, "captions"):
-        return list(store.captions()[1])
-    ids, _, _ = store.positions()
-    out: list[str] = []
-    for i in range(0, len(ids), 1000):
-        out.extend(r.caption for r in store.get(ids[i : i + 1000]))
-    return out
 
 
 @dataclass
@@ -205,3 +106,7 @@ class ToolContext:
     def remember(self, records: list[MemoryRecord]) -> None:
         for r in records:
             self.seen[r.id] = r
+
+
+# the caption statistics live in .caption_words; their names stay importable from here
+__all__ = ["STATS_FILE", "CaptionStats", "MemoryView", "ToolContext", "caption_stats"]

@@ -27,7 +27,7 @@ import httpx
 
 from ... import jsonio
 from ...errors import BackendError, EndpointUnreachableError, MalformedReplyError
-from ..base import clip
+from ...quoting import clip
 
 #: provider -> default base URL
 PROVIDERS: dict[str, str] = {

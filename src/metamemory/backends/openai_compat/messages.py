@@ -8,7 +8,7 @@ import io
 import json
 from typing import TYPE_CHECKING, Any
 
-from ..base import QUOTE_LIMIT, clip
+from ...quoting import QUOTE_LIMIT, clip
 
 if TYPE_CHECKING:
     from PIL.Image import Image

@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING, Any
 
 from ... import jsonio
 from ...errors import BackendError, MalformedReplyError
-from ..base import LLM, ChatReply, ChatVLM, Embedder, ToolCall, clip, truncate_texts
+from ...quoting import clip
+from ..base import LLM, ChatReply, ChatVLM, Embedder, ToolCall, truncate_texts
 from .client import OpenAICompatibleClient, make_client
 from .messages import image_part, short, text_of, usage_tokens, with_image_parts
 

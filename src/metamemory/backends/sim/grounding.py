@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 
 from ...camera import CameraModel, world_from_optical
-from ...localize.boxes import Box
 from ...types import Pose
+from ..boxes import Box
 from .seeded import stable_random
 from .target import Target
 

@@ -23,8 +23,8 @@ from .truth import Observation, SeenObject, SimRecording
 if TYPE_CHECKING:
     from PIL.Image import Image
 
-    from ...localize.boxes import Box
     from ...types import MemoryRecord
+    from ..boxes import Box
 
 _DEFAULTS = {
     "drop_rate": 0.3,

@@ -7,8 +7,8 @@ import time
 
 import pytest
 
+from metamemory.backends.boxes import Box, parse_grounding_reply
 from metamemory.errors import MalformedReplyError
-from metamemory.localize.boxes import Box, parse_grounding_reply
 
 W, H = 640, 480
 

@@ -11,6 +11,7 @@ from typing import Any
 
 from .. import jsonio
 from ..errors import MalformedReplyError
+from ..quoting import clip
 
 
 @dataclass(frozen=True)
@@ -132,8 +133,6 @@ def parse_grounding_reply(text: str, width: int, height: int, *, who: str = "mod
 
 
 def _quote(text: str) -> str:
-    from ..backends.base import clip  # lazily: localize does not import the model layer
-
     return clip(text)
 
 
