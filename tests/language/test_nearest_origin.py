@@ -49,3 +49,13 @@ def test_that_spot_after_a_stated_position_is_the_position_not_a_landmark():
 def test_an_infinitive_after_on_the_way_is_no_destination():
     p = parse_question("Lunch in the Atrium and then off to Room 12, I'd like a bin on the way to toss my cup")
     assert (p.target, p.start, p.end) == ("bin", "Atrium", "Room 12")
+
+
+def test_near_it_is_near_the_last_thing_the_context_names():
+    p = parse_question("I parked my scooter by the red kiosk. Is there a bin near it?")
+    assert (p.target, p.landmark) == ("bin", "red kiosk")
+
+
+def test_near_that_before_a_noun_is_no_pronoun():
+    p = parse_question("I have a class in Room 12 and no pen. Which locker is closest to that room?")
+    assert p.landmark != "pen"

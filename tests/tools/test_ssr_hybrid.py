@@ -79,3 +79,12 @@ def test_a_caption_that_says_the_phrase_comes_before_ones_that_only_hold_its_wor
     result = semantic_retrieval(ToolContext(mem), target="blue crate", k=2, check=False)
     assert result.candidates[0].id == "r-000004"
     mem.close()
+
+
+def test_when_no_caption_says_the_phrase_the_fused_ranking_stands(tmp_path):
+    mem = _memory(tmp_path / "m", [*MIXED, SAYS_IT], "memory://")
+    vector = mem.embedder.embed_one("green barrel")
+    fused = [h.record.id for h in mem.store.hybrid_search(vector, "green barrel", 3, None, fusion="rrf")]
+    result = semantic_retrieval(ToolContext(mem), target="green barrel", k=3, check=False)
+    assert [c.id for c in result.candidates] == fused
+    mem.close()

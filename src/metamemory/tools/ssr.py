@@ -59,11 +59,14 @@ def semantic_retrieval(
     store = ctx.memory.store
     hybrid = bool(getattr(store, "supports_text", False))
     if hybrid:
+        hits = store.hybrid_search(vector, target, k, search_filter, fusion=FUSION)  # type: ignore[attr-defined]
         phrase = _phrase(target)
-        pool = k * PHRASE_POOL if phrase else k
-        hits = store.hybrid_search(vector, target, pool, search_filter, fusion=FUSION)  # type: ignore[attr-defined]
-        if phrase:  # a stable sort: the fused order within each group
-            hits = sorted(hits, key=lambda h: not _says(h.record.caption, phrase))[:k]
+        if phrase and not all(_says(h.record.caption, phrase) for h in hits):
+            pool = store.hybrid_search(vector, target, k * PHRASE_POOL, search_filter, fusion=FUSION)  # type: ignore[attr-defined]
+            sayers = [h for h in pool if _says(h.record.caption, phrase)]
+            if sayers:  # in the fused order, before the top hits that do not say it
+                ids = {h.record.id for h in sayers}
+                hits = [*sayers, *(h for h in hits if h.record.id not in ids)][:k]
     else:
         hits = store.search(vector, k, search_filter)
     records = [h.record for h in hits]

@@ -32,9 +32,9 @@ from .kind import (
 )
 from .local import TOGETHER, listed_before, listed_things, where_am_i, which_place
 from .mentions import coordinated, mentions
-from .places import indefinite, read_places, with_places
+from .places import NEAR_PRONOUN, indefinite, read_places, with_places
 from .position import extract_position
-from .structure import PLACE_WORDS, head_of, loose_colour, structural_targets
+from .structure import PLACE_WORDS, head_of, loose_colour, names_place, structural_targets
 from .target import (
     FIND,
     NEED,
@@ -304,6 +304,12 @@ def parse_question(text: str) -> Question:
         if not sp.landmark and (referred or re.search(r"\bthere\s*[?.!]*$", q, re.I)):
             # "My son kicked the ball somewhere in the Gym. Can you find it?": the context's place
             sp.landmark = next((p for c in context if (p := place_in(c))), None)
+        if (not sp.landmark or vague(Target(sp.landmark))) and context and NEAR_PRONOUN.search(parts[qi]):
+            # "I'm at the blue bus stop. Is there a bench right next to it?": what the context names
+            # the thing it refers to: the last one the context names before it
+            own, told = head_of(found.text), " ".join(context).lower()
+            named = [a for a in antecedents(context) if head_of(a) != own and not names_place(a)]
+            sp.landmark = max(named, key=lambda a: told.rfind(a.lower()), default=None)
     else:  # nothing matched: the bare noun phrase, else the question itself (never empty)
         found = Target(fallback(q) or fallback(work) or strip_punct(norm) or norm)
         confidence["target"] = 0.4
