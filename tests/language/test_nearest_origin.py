@@ -59,3 +59,20 @@ def test_near_it_is_near_the_last_thing_the_context_names():
 def test_near_that_before_a_noun_is_no_pronoun():
     p = parse_question("I have a class in Room 12 and no pen. Which locker is closest to that room?")
     assert p.landmark != "pen"
+
+
+def test_contractions_typed_without_apostrophes():
+    from metamemory.language.words import normalise
+
+    assert normalise("whats near, theres a bin, dont go, its lid") == "what is near, there is a bin, do not go, its lid"
+    assert normalise("im here") == "i am here"  # the asker's own case: no capital, so none for names either
+
+
+def test_a_lower_case_asker_on_a_lower_case_place():
+    p = parse_question("im strolling along the river walk, closest kiosk to me?")
+    assert (p.target, p.start, p.nearest) == ("kiosk", "river walk", True)
+
+
+def test_a_superlative_of_nearness_is_the_relation_not_part_of_the_thing():
+    p = parse_question("Starting at the Atrium, what's the quickest kiosk to reach?")
+    assert (p.target, p.start, p.nearest) == ("kiosk", "Atrium", True)

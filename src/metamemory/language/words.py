@@ -125,8 +125,11 @@ _CONTRACTIONS = [
     (re.compile(p, re.IGNORECASE), r)
     for p, r in (
         (r"\b(what|where|who|how|there|here|it|that|which|this|one|everything|nothing)'s\b", r"\1 is"),
+        # typed without the apostrophe ("whats", "im", "dont"), where no word is spelt so ("its" is)
+        (r"\b(what|where|there|here|that)s\b", r"\1 is"),
+        (r"\b(do|does|did|is|are|was|were|have|has|had|could|would|should)nt\b", r"\1 not"),
         (r"\b(what|where|who|how|there|they|we|you)'re\b", r"\1 are"),
-        (r"\bi'm\b", "I am"),
+        (r"\b([iI])'?m\b", r"\1 am"),  # "i'm", "im": the asker's case kept (no capitals: names neither)
         (r"\b(i|we|you|they)'ve\b", r"\1 have"),
         (r"\b(i|we|you|they|he|she)'d\b", r"\1 would"),
         (r"\b(where|what|who|how|when|why)'d\b", r"\1 did"),

@@ -93,7 +93,7 @@ _CUES: list[tuple[tuple[str, ...], Role]] = sorted(
         *((tuple(p.split()), Role.NEAR) for p in ("next to", "close to", "closest to", "nearest to", "near to",
                                                  "relative to", "in front of", "across from", "adjacent to",
                                                  "nearest the", "closest the", "closer to", "nearer to", "by the")),
-        *(((w,), Role.CONTAINER) for w in ("in", "at", "on", "inside", "within")),
+        *(((w,), Role.CONTAINER) for w in ("in", "at", "on", "inside", "within", "down", "along", "through", "across")),
     ],
     key=lambda c: -len(c[0]),
 )

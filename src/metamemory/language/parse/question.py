@@ -22,7 +22,16 @@ from typing import Any
 
 from ..chunk import noun_phrase
 from ..needs import things_for
-from ..words import COLOURS, PLACE_NOUNS, colour, normalise, tokens
+from ..words import (
+    COLOURS,
+    DISTANCE_WORDS,
+    NEAR_ADJECTIVES,
+    PLACE_NOUNS,
+    colour,
+    normalise,
+    superlative_of,
+    tokens,
+)
 from .clauses import Spatial, on_the_way, place_in, place_of, route, spatial
 from .common import NUM, join, sentences, singular, strip_punct
 from .kind import (
@@ -297,6 +306,12 @@ def parse_question(text: str) -> Question:
     if found is not None:
         found = demonstrated(q, found, context)
         found = resolve(found, context)
+        words = found.text.split(" ")
+        near = [bool(superlative_of(w.lower()) & NEAR_ADJECTIVES) for w in words]
+        # the superlative and a word of how far after it ("the shortest walk") say the relation
+        kept = [w for i, w in enumerate(words) if not near[i] and not (i and near[i - 1] and w.lower() in DISTANCE_WORDS)]
+        if found.kind == FIND and kept and len(kept) < len(words) and "with" not in words:  # "... with the least distance": below
+            found = Target(" ".join(kept), FIND, context=found.context)  # "the quickest fridge": a relation
         confidence["target"] = 1.0 if not others else 0.7
         place = place_of(found.context)
         if place and not sp.landmark:  # "the red vending machine in the Cafeteria"

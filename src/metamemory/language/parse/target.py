@@ -420,6 +420,10 @@ def antecedents(context: list[str]) -> list[str]:
 def fallback(text: str) -> str:
     """The question's noun phrase when no rule named one ("" when there is none)."""
     bare = strip_punct(text)
+    clauses = [c.strip() for c in re.split(r"[,;]", bare) if c.strip()]
+    nearest = [c for c in clauses if asks_nearest(c)]
+    if len(clauses) > 1 and nearest:  # "walking down the east walk, closest ball to me": that clause asks
+        bare = nearest[-1]
     lead = _FALLBACK_WORDS.match(bare)
     s = bare[lead.end() :] if lead else bare
     words = s.split(" ", 1)
