@@ -29,6 +29,7 @@ from ..types import MemoryRecord
 from .base import Filter
 from .filters import filter_mask
 from .rows import to_record
+from .spatial import PointIndex
 
 #: search results remembered per cache (entries; each a short list of (id, score))
 MEMO_SIZE = 512
@@ -46,7 +47,7 @@ class RecordCache:
         self._arrays: tuple[list[str], np.ndarray, np.ndarray] | None = None
         self._matrix: np.ndarray | None = None
         self._buffer: np.ndarray | None = None  # the matrix's storage: its first len(rows) rows
-        self._by_x: tuple[np.ndarray, np.ndarray] | None = None  # order by x, and x in that order
+        self._index: PointIndex | None = None  # over the positions of arrays(), for within()
         #: moves on at every write; remembered results are valid only for the version they were made at
         self.version = 0
         self._memo: OrderedDict[Hashable, Any] = OrderedDict()
@@ -127,7 +128,7 @@ class RecordCache:
         return out
 
     def _changed(self) -> None:
-        self._arrays = self._matrix = self._by_x = None
+        self._arrays = self._matrix = self._index = None
 
     def _appended(self, added: list[str]) -> bool:
         """Extend the built arrays (and matrix) by the new ids ``added`` when they all sort after
@@ -135,7 +136,7 @@ class RecordCache:
         if not added:
             return True
         if self._arrays is None:  # nothing built: the next query builds it all
-            self._matrix = self._by_x = None
+            self._matrix = self._index = None
             return True
         ids, xyz, times = self._arrays
         new = sorted(added, key=lambda i: (self.rows[i][3], i))
@@ -147,7 +148,8 @@ class RecordCache:
         xyz2.flags.writeable = False
         times2.flags.writeable = False
         self._arrays = (ids + new, xyz2, times2)
-        self._by_x = None
+        if self._index is not None:  # the new rows are its tail until it is rebuilt
+            self._index.extend(xyz2)
         if self._matrix is not None:
             self._matrix = self._grown(len(ids), new)
         return True
@@ -255,17 +257,11 @@ class RecordCache:
         self, x: float, y: float, radius: float, time_min: float | None, time_max: float | None
     ) -> np.ndarray:
         """Indices (into :meth:`arrays`) within ``radius`` of (x, y), ascending (time order)."""
-        ids, xyz, times = self.arrays()
-        if self._by_x is None:
-            order = np.argsort(xyz[:, 0], kind="stable")
-            self._by_x = (order, xyz[order, 0])
-        order, xs = self._by_x
-        # candidates from the x-slab (a little wider than the circle: rounding), then exact checks
-        pad = 1e-9 * (abs(x) + radius + 1.0)
-        lo = np.searchsorted(xs, x - radius - pad, side="left")
-        hi = np.searchsorted(xs, x + radius + pad, side="right")
-        cand = np.sort(order[lo:hi])
-        keep = np.hypot(xyz[cand, 0] - x, xyz[cand, 1] - y) <= radius
+        _, xyz, times = self.arrays()
+        if self._index is None:
+            self._index = PointIndex(xyz)
+        cand = self._index.within(x, y, radius)
+        keep = np.ones(len(cand), dtype=bool)
         if time_min is not None:
             keep &= times[cand] >= float(time_min)
         if time_max is not None:
