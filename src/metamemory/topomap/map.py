@@ -17,6 +17,7 @@ import numpy as np
 from . import features, persist
 from .base import LINK_RADIUS, MAX_NEIGHBORS, XY, Route, TopoMapError, as_points, validate
 from .graph import check_params, grown_knn, knn_of, make_graph, merged_recordings
+from .region import NodeGrid
 from .search import traced_route, widening_search
 
 #: query points x nodes up to which :meth:`TopoMap._join` scans instead of using a KD-tree (16 MB)
@@ -55,6 +56,7 @@ class TopoMap:
         self.max_step = float(max_step)
         self._graph = graph if graph is not None else self._make_graph()
         self._tree: Any | None = None
+        self._grid: NodeGrid | None = None
         self._labels: np.ndarray | None = None
         self._fp: str | None = None
 
@@ -141,7 +143,7 @@ class TopoMap:
         self._xy = np.concatenate([self._xy, xy_new])
         self._times = np.concatenate([self._times, t_new])
         self._graph = self._make_graph()
-        self._tree, self._labels, self._fp = None, None, None
+        self._tree, self._grid, self._labels, self._fp = None, None, None, None
 
     def extended(
         self,
@@ -207,6 +209,11 @@ class TopoMap:
             _, self._labels = connected_components(self._graph, directed=False)
         return self._labels
 
+    def _get_grid(self) -> NodeGrid:
+        if self._grid is None:
+            self._grid = NodeGrid(self._xy)
+        return self._grid
+
     def _get_tree(self) -> Any:
         if self._tree is None:
             from scipy.spatial import cKDTree
@@ -234,10 +241,17 @@ class TopoMap:
     def _search(
         self, sources: np.ndarray, targets: np.ndarray, predecessors: bool = False
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Dijkstra from ``sources`` (node indices) until every target in the same component is
-        reached (:func:`.search.widening_search`)."""
+        """Shortest paths from ``sources`` (node indices) to every target in the same component,
+        each over the region they span (:func:`.search.widening_search`)."""
         return widening_search(
-            self._graph, self.components(), self._xy, self.link_radius, sources, targets, predecessors
+            self._graph,
+            self.components(),
+            self._xy,
+            self._get_grid(),
+            self.link_radius,
+            sources,
+            targets,
+            predecessors,
         )
 
     def shortest_path(self, start_xy: XY, end_xy: XY) -> Route | None:

@@ -1,5 +1,6 @@
-"""Searching the map's graph: Dijkstra from the sources only, with a search radius that widens
-until the targets are reached, and the route a search's predecessors trace.
+"""Searching the map's graph: Dijkstra from the sources only, over the region a source and its
+targets span (ellipses that widen until the targets are reached within them), and the route a
+search's predecessors trace.
 
 A search's result depends only on the graph, its arrays and the node indices, and a map never
 changes them in place (a grown map has new ones), so :func:`widening_search` remembers its results
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from .base import Route, dist
+from .region import NodeGrid
 
 
 def import_dependencies() -> None:
@@ -87,15 +89,18 @@ def widening_search(
     graph: Any,
     labels: np.ndarray,
     xy: np.ndarray,
+    grid: NodeGrid,
     link_radius: float,
     sources: np.ndarray,
     targets: np.ndarray,
     predecessors: bool = False,
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Dijkstra over ``graph`` from ``sources`` (node indices) until every target in the same
-    component (``labels``) is reached: the search radius starts near the straight-line distance
-    and widens. Returns (distances, predecessors or None), one row per source, read-only
-    (remembered: see the module docs)."""
+    """Shortest paths from ``sources`` (node indices) to every target in the same component
+    (``labels``), each searched only over the region the source and its targets span
+    (:func:`bounded_search`; ``grid``: the map's nodes by grid cell). Returns (distances,
+    predecessors or None), one row per source over all nodes, read-only (remembered: see the
+    module docs): exact at the targets and along the routes to them; any other entry is the
+    length of some path there (or inf), not necessarily the shortest."""
     sources = np.asarray(sources)
     targets = np.asarray(targets)
     of = (graph, labels, xy)
@@ -110,7 +115,16 @@ def widening_search(
     found = _MEMO.get(of, key)
     if found is not None:
         return found
-    distances, pred = _widening_search(graph, labels, xy, link_radius, sources, targets, predecessors)
+    n = graph.shape[0]
+    distances = np.full((len(sources), n), np.inf)
+    pred = np.full((len(sources), n), -9999, dtype=np.int32) if predecessors else None
+    for row, source in enumerate(sources.tolist()):
+        wanted = np.unique(targets[labels[targets] == labels[source]])
+        if wanted.size:
+            nodes, d, p = bounded_search(graph, xy, grid, link_radius, source, wanted, predecessors)
+            distances[row, nodes] = d
+            if pred is not None and p is not None:
+                pred[row, nodes] = np.where(p >= 0, nodes[np.maximum(p, 0)], -9999)
     distances.flags.writeable = False
     if pred is not None:
         pred.flags.writeable = False
@@ -118,36 +132,61 @@ def widening_search(
     return distances, pred
 
 
-def _widening_search(
+#: a region whose ellipses would hold more than this share of the nodes (at the map's mean
+#: density) is searched on the whole graph instead, with a distance limit: cutting it out would
+#: cost more than it saves
+WHOLE_GRAPH_SHARE = 0.5
+
+
+def bounded_search(
     graph: Any,
-    labels: np.ndarray,
     xy: np.ndarray,
+    grid: NodeGrid,
     link_radius: float,
-    sources: np.ndarray,
+    source: int,
     targets: np.ndarray,
     predecessors: bool = False,
-) -> tuple[np.ndarray, np.ndarray | None]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Dijkstra from ``source`` over the nodes that can lie on a short enough path to one of
+    ``targets`` (all reachable from it): (nodes, their distances, their predecessors as indices
+    into nodes, negative for none, or None). Exact at every target and along the routes to them.
+
+    An edge is never shorter than the straight line between its ends, so a path from s to t of
+    length at most L keeps to the ellipse |s - v| + |v - t| <= L. Each target t gets a bound L_t
+    (first 1.2 x its straight-line distance + 4 link radii); the search runs over the union of
+    the ellipses, on the subgraph they cut out, and a distance found within its target's bound is
+    the shortest: a shorter path would lie in that ellipse too. A target found farther (or not
+    at all) gets twice its bound, and the search runs again. Where the ellipses would cover more than
+    :data:`WHOLE_GRAPH_SHARE` of the map, it runs on the whole graph with the largest bound as
+    its limit (a plain bounded Dijkstra: exact too up to that limit). The ellipses' nodes are
+    found through ``grid`` (:mod:`.region`).
+    """
     from scipy.sparse.csgraph import dijkstra
 
     n = graph.shape[0]
-    same = labels[sources][:, None] == labels[targets][None, :]
-    if not same.any():
-        distances = np.full((len(sources), n), np.inf)
-        return distances, (np.full((len(sources), n), -9999) if predecessors else None)
-    straight = dist(xy[sources][:, None, :], xy[targets][None, :, :])
-    limit = 1.5 * float(straight[same].max()) + 4.0 * link_radius
+    s = xy[source]
+    straight = dist(xy[targets], s[None, :])
+    bound = 1.2 * straight + 4.0 * link_radius
     while True:
-        res = dijkstra(graph, directed=True, indices=sources, return_predecessors=predecessors, limit=limit)
-        distances, pred = res if predecessors else (res, None)
-        distances = np.atleast_2d(distances)
-        if pred is not None:
-            pred = np.atleast_2d(pred)
-        if math.isinf(limit) or np.isfinite(distances[:, targets][same]).all():
-            return distances, pred
-        # A limit beyond a quarter of the graph's total weight saves nothing: search it all.
-        limit *= 4.0
-        if limit > 0.25 * float(graph.data.sum()):
-            limit = np.inf
+        # padded, so that rounding never leaves out a node the ellipse holds
+        pad = 1e-9 * (float(np.abs(s).sum()) + float(bound.max()) + 1.0)
+        nodes = grid.ellipses(s, xy[targets], bound + pad, WHOLE_GRAPH_SHARE * n)
+        limit = float(bound.max()) + pad
+        if nodes is None:  # the whole graph, as far as the largest bound
+            nodes = np.arange(n)
+            res = dijkstra(graph, directed=True, indices=source, return_predecessors=predecessors, limit=limit)
+        else:
+            sub = graph[nodes][:, nodes]
+            at = int(np.searchsorted(nodes, source))
+            res = dijkstra(sub, directed=True, indices=at, return_predecessors=predecessors, limit=limit)
+        d, p = res if predecessors else (res, None)
+        local = np.searchsorted(nodes, targets)
+        found = d[local]
+        if (found <= bound).all():
+            return nodes, d, p
+        if limit >= float(graph.data.sum()):  # no path is longer than every edge together
+            return nodes, d, p
+        bound = np.where(found <= bound, bound, 2.0 * bound)
 
 
 def traced_route(
