@@ -59,6 +59,13 @@ log = logging.getLogger(__name__)
 MAX_FAILURES_IN_A_ROW = 32
 #: how much of an error's text a build report quotes
 ERROR_CHARS = 200
+#: segments per batch by default: of a recording with frames (each captioned by the VLM), and of
+#: a captions file (nothing to caption: a batch is one embedding call and one store write, and the
+#: store writes 1000 rows a call at about 10 ms a call besides the rows: 32-segment batches
+#: filled ~500 segments/s here, 1000-segment batches ~1.3k/s with the row writes of the time); the
+#: first batches are smaller (see _batches)
+BATCH_SIZE = 32
+CAPTIONS_BATCH_SIZE = 1000
 
 
 class BuildIncompleteError(MetamemoryError):
@@ -139,8 +146,12 @@ class _Prepared:
 
 
 def _batches(items: Iterator[Decision], size: int) -> Iterator[list[Decision]]:
-    while batch := list(islice(items, size)):
+    """Batches of ``size``; the first ones smaller (from :data:`BATCH_SIZE`, doubling), so that a
+    large batch size still stores (and records) the first segments soon."""
+    step = min(size, BATCH_SIZE)
+    while batch := list(islice(items, step)):
         yield batch
+        step = min(size, 2 * step)
 
 
 def build_memory(
@@ -151,7 +162,7 @@ def build_memory(
     *,
     seconds: float | None = None,
     concurrency: int = 4,
-    batch_size: int = 32,
+    batch_size: int | None = None,
     progress: bool | Callable[[int], None] = True,
     rebuild: bool = False,
     depth: bool = True,
@@ -163,7 +174,8 @@ def build_memory(
     ``vlm`` may be None only for caption-only recordings (a captions file). ``seconds`` None takes
     the memory's own segment length (3 s for a new memory); another than the memory's raises
     :class:`~.resume.SettingsMismatchError` unless ``rebuild`` (which first deletes every stored
-    segment of the memory).
+    segment of the memory). ``batch_size`` None takes :data:`BATCH_SIZE` segments a batch, or
+    :data:`CAPTIONS_BATCH_SIZE` for a captions file.
 
     Each tile gets its frames' poses and camera beside it, and with ``depth`` (and a recording
     that has depth) their downsampled depth maps (:mod:`metamemory.tile_views`).
@@ -176,6 +188,8 @@ def build_memory(
     use_depth = bool(depth)
     started = time.perf_counter()
     check_captions_settings(recording, seconds, consolidate)
+    if batch_size is None:
+        batch_size = CAPTIONS_BATCH_SIZE if recording.format == "captions" else BATCH_SIZE
     # opened first (but for --rebuild, which may clear a damaged one): a store another process
     # owns (a running serve) refuses the build before memory.json records anything of it
     store = None if rebuild else memory.store

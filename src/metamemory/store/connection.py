@@ -82,6 +82,7 @@ class Connection:
     def _connect(self, pymilvus: Any, timeout: float) -> Any:
         token = os.environ.get("MILVUS_TOKEN", "") if not self.lite else ""
         alias = f"metamemory-{uuid.uuid4().hex}"  # pymilvus shares (and closes) connections per URI
+        self.alias = alias  # also for the ORM's column writes (.bulk)
         try:
             with lite.quiet_lite_logs():
                 return pymilvus.MilvusClient(uri=self.uri, token=token, alias=alias, timeout=timeout)

@@ -42,12 +42,14 @@ _SOURCE_AT = re.compile(r"\s+at\s+/\S+:\d+")
 @dataclass
 class LiteShare:
     """What the stores of one process share for one Lite file (or one server connection): a use
-    count, the caches per collection and the lock that guards them."""
+    count, the caches per collection, the lock that guards them and the writers' lock."""
 
     users: int = 0
     positions: dict[str, RecordCache] = field(default_factory=dict)
     vectors: dict[str, Any] = field(default_factory=dict)  # collection -> preload.Preload
     lock: Any = field(default_factory=threading.RLock)
+    #: held while a store writes: which ids are new is decided and written under it
+    write_lock: Any = field(default_factory=threading.Lock)
 
 
 _LITE_LOCK = threading.Lock()

@@ -35,6 +35,7 @@ import numpy as np
 from ..errors import StoreError
 from ..types import MemoryRecord, ScoredRecord
 from .base import Filter
+from .bulk import ColumnWriter
 from .cache import RecordCache, filter_key
 from .connection import GET_BATCH, MAX_TOP_K, Connection, pairs
 from .filters import box_expr, check_within, id_expr
@@ -105,27 +106,54 @@ class MilvusStore:
         self._cache_on = self._conn.lite if cache is None else bool(cache)
         self._vectors_on = self._cache_on if vector_cache is None else bool(vector_cache)
         self._probe = np.eye(1, self.dimension, dtype=np.float32)[0]  # any vector, for get()
+        self._writer = ColumnWriter(self._conn)
 
     # ---- writing ---------------------------------------------------------------------------
 
     def add(self, records: Sequence[MemoryRecord]) -> None:
-        """Upsert ``records`` (an id already stored is replaced). Durable once this returns."""
+        """Upsert ``records`` (an id already stored is replaced). Durable once this returns.
+
+        Written in column batches (:mod:`.bulk`); for a Lite file, the ids not stored yet are
+        inserted, which keeps a bulk fill at its first speed as the memory grows (an upsert looks
+        every id up). A server's records are always upserted: other clients may write."""
         self._conn.check_open()
         rows = latest_by_id([to_row(r, self.dimension) for r in records], key=lambda row: row["id"])
-        if self.supports_text:  # first: a record in the main collection always has its text row
-            text_rows = [{f: row[f] for f in TEXT_FIELDS} for row in rows]
-            for batch in row_batches(text_rows):
-                self._conn.call("upsert", self._conn.client.upsert, self._conn.text_collection, batch)
-        for batch in row_batches(rows):
-            self._conn.call("upsert", self._conn.client.upsert, self.collection, batch)
         if not rows:
             return
+        with self._shared.write_lock:  # no other store of this process writes between has() and insert
+            self._write(rows)
         self._conn.wrote = True
         with self._lock:
             if (positions := self._shared.positions.get(self.collection)) is not None:
                 positions.put(rows)
             if (preload := self._shared.vectors.get(self.collection)) is not None:
                 preload.written(rows)
+
+    def _write(self, rows: list[dict[str, Any]]) -> None:
+        ids = [row["id"] for row in rows]
+        new = set(ids) - self.has(ids) if self._conn.lite else set()
+        if self.supports_text:  # first: a record in the main collection always has its text row
+            # a text row may be left over by a write killed before its main row
+            fresh = new - self._text_has([i for i in ids if i in new])
+            text_rows = [{f: row[f] for f in TEXT_FIELDS} for row in rows]
+            self._write_split(self._conn.text_collection, text_rows, fresh)
+        self._write_split(self.collection, rows, new)
+
+    def _write_split(self, collection: str, rows: list[dict[str, Any]], new: set[str]) -> None:
+        """Insert the rows whose id is in ``new``, upsert the others."""
+        inserted = [r for r in rows if r["id"] in new]
+        upserted = [r for r in rows if r["id"] not in new]
+        for op, part in (("insert", inserted), ("upsert", upserted)):
+            for batch in row_batches(part):
+                self._writer.write(op, collection, batch)
+
+    def _text_has(self, ids: list[str]) -> set[str]:
+        out: set[str] = set()
+        for chunk in chunks(ids, HAS_BATCH):
+            name = self._conn.text_collection
+            rows = self._conn.call("query", self._conn.client.query, name, filter=id_expr(chunk), output_fields=["id"])
+            out.update(row["id"] for row in rows)
+        return out
 
     def delete(self, ids: Iterable[str]) -> None:
         self._conn.check_open()
