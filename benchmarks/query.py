@@ -8,28 +8,36 @@ not model inference.
 
 Retrieval is measured in one run, interleaved query by query so that machine load hits all alike:
 
-* reference: SSR and SRR on a memory with the schema from before hybrid retrieval (dense only),
-  i.e. today's code path;
+* reference: SSR on a memory with the schema from before hybrid retrieval (dense only);
 * SSR with hybrid retrieval (dense + BM25, RRF), its dense part from the in-process vector cache
   (the default for a Lite file once the embeddings are loaded), and with both parts on Milvus
   (what runs while the cache loads, and on a server);
 * Milvus' own ``hybrid_search`` with ``RRFRanker`` (the library route, for comparison);
 * an exact numpy top-10 over the same vectors.
 
+Beside today's paths, the ones before issue 21 in the same run (:mod:`query_paths`): SRR through
+the x-slab scan (and a scan of every row) instead of the KD-tree, MI through the whole-graph
+Dijkstra instead of the bounded one (campus-wide and local questions), and the fill as row-by-row
+upserts (into a second memory) instead of column batches that insert new ids. The machine's load
+average is printed with the tables.
+
     python benchmarks/query.py [--sizes 10000,100000] [--with-1m] [--repeats 20]
 
 Targets (issue 3) at 100k on a 2-core machine: SSR <= 50 ms, SRR <= 20 ms, MI with the map cached
 <= 200 ms; at 1M the map builds in under a minute and memory stays under 4 GB. Hybrid retrieval:
-SSR and SRR within 10 % of the reference.
+SSR and SRR within 10 % of the reference. Issue 21 at 1M: SRR <= 5 ms, MI <= 150 ms, a fill of
+>= 10k segments/s (``--with-1m`` fills Milvus Lite three times: hours on a 2-core machine).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -38,10 +46,12 @@ from metamemory import Memory, MemoryRecord
 from metamemory.backends.fake import FakeEmbedder
 from metamemory.store.milvus import MilvusStore
 from metamemory.store.schema import create_one_collection
+from metamemory.store.spatial import PointIndex
 from metamemory.tools.context import ToolContext
 from metamemory.tools.mi import memory_integration
 from metamemory.tools.srr import range_retrieval
 from metamemory.tools.ssr import semantic_retrieval
+from query_paths import ScanIndex, SlabIndex, mi_search, upsert_rows
 from synthetic import caption
 
 DIM = 384
@@ -58,9 +68,12 @@ def trajectory(n: int, seed: int = 0) -> np.ndarray:
     return xy
 
 
-def make_memory(root: Path, n: int, text_index: bool = True) -> tuple[Memory, np.ndarray, list[str]]:
-    """A memory of ``n`` synthetic records, their (n, 384) embeddings and captions. ``text_index``
-    False gives the schema from before hybrid retrieval (the reference)."""
+def make_memory(
+    root: Path, n: int, text_index: bool = True, old_fill: bool = False
+) -> tuple[Memory, np.ndarray, list[str], float]:
+    """A memory of ``n`` synthetic records, their (n, 384) embeddings and captions, and the
+    seconds the writes took. ``text_index`` False gives the schema from before hybrid retrieval
+    (the reference); ``old_fill`` writes as stores did before issue 21 (row-by-row upserts)."""
     embedder = FakeEmbedder(f"hash-{DIM}")
     memory = Memory.create(root, embedder.name, DIM, embedder=embedder)
     MilvusStore(memory.store_uri, DIM, text_index=text_index).close()  # create the collection
@@ -71,9 +84,11 @@ def make_memory(root: Path, n: int, text_index: bool = True) -> tuple[Memory, np
     vectors /= np.linalg.norm(vectors, axis=1, keepdims=True)
     captions = [caption(words, f"memory {i}") for i in range(n)]
     batch = 5000
+    write = partial(upsert_rows, memory.store) if old_fill else memory.store.add
+    t = time.perf_counter()
     for start in range(0, n, batch):
         stop = min(n, start + batch)
-        memory.store.add(
+        write(
             [
                 MemoryRecord(
                     f"bench-{i:07d}",
@@ -90,7 +105,7 @@ def make_memory(root: Path, n: int, text_index: bool = True) -> tuple[Memory, np
                 for i in range(start, stop)
             ]
         )
-    return memory, vectors, captions
+    return memory, vectors, captions, time.perf_counter() - t
 
 
 def library_collection(store: MilvusStore, vectors: np.ndarray, captions: list[str]) -> str:
@@ -144,6 +159,8 @@ class _Route:
 
 
 GAP_S = 0.2
+#: how far from the start a local MI question's end and candidates lie (m)
+LOCAL_M = 100.0
 
 
 def interleaved(fns: dict[str, object], repeats: int) -> dict[str, float]:
@@ -177,13 +194,30 @@ def timed(fn, repeats: int) -> float:
     return 1000 * statistics.median(samples)
 
 
+class _IndexSwitch:
+    """SRR's ``within`` through one of the index kinds, in every record cache of a store, each
+    index built once (no writes come while SRR is timed)."""
+
+    def __init__(self, store: MilvusStore) -> None:
+        self._caches = list(store._shared.positions.values()) + [
+            p.cache for p in store._shared.vectors.values()
+        ]
+        self._built: dict[tuple[str, int], object] = {}
+
+    def use(self, kind: type) -> None:
+        for c in self._caches:
+            key = (kind.__name__, id(c))
+            if key not in self._built:
+                self._built[key] = kind(c.arrays()[1])
+            c._index = self._built[key]
+
+
 def run(n: int, repeats: int, work: Path) -> dict[str, float]:
-    t = time.perf_counter()
-    memory, vectors, captions = make_memory(work / f"mem-{n}", n)
-    fill = time.perf_counter() - t
-    t = time.perf_counter()
-    reference, _, _ = make_memory(work / f"ref-{n}", n, text_index=False)
-    fill_ref = time.perf_counter() - t
+    memory, vectors, captions, fill = make_memory(work / f"mem-{n}", n)
+    old, _, _, fill_old = make_memory(work / f"old-{n}", n, old_fill=True)
+    assert old.store.count() == memory.store.count() == n
+    old.close()
+    reference, _, _, fill_ref = make_memory(work / f"ref-{n}", n, text_index=False)
     assert memory.store.supports_text and not reference.store.supports_text
     ctx = ToolContext(memory)
     xy = trajectory(n)
@@ -196,7 +230,6 @@ def run(n: int, repeats: int, work: Path) -> dict[str, float]:
     memory.topomap()
     map_build = time.perf_counter() - t
     rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    reference.topomap()
 
     store = memory.store
     assert isinstance(store, MilvusStore)
@@ -242,41 +275,56 @@ def run(n: int, repeats: int, work: Path) -> dict[str, float]:
         repeats,
     )
     on_milvus.close()
-
-    def srr(c: ToolContext):
-        return lambda: range_retrieval(c, *centres[next(it) % repeats], 10.0, "chair", k=10)
-
-    srr_ms = interleaved({"reference": srr(ref_ctx), "now": srr(ctx)}, repeats)
     reference.close()
 
-    def mi(render: bool = True) -> None:
-        i = next(it) % repeats
-        s, e = centres[i], centres[(i + 1) % repeats]
-        cands = [{"x": float(c[0]), "y": float(c[1])} for c in xy[rng.integers(0, n, size=8)]]
-        memory_integration(
-            ctx, "q", starts=[{"x": s[0], "y": s[1]}], ends=[{"x": e[0], "y": e[1]}], candidates=cands
-        )
+    # SRR: the same calls through today's KD-tree, the x-slab before it, and a scan of every row
+    switch = _IndexSwitch(store)
 
-    mi_ms = timed(mi, max(3, repeats // 4))
-    topo = memory.topomap()
+    def srr(kind: type):
+        def call() -> None:
+            switch.use(kind)
+            range_retrieval(ctx, *centres[next(it) % repeats], 10.0, "chair", k=10)
 
-    def features() -> None:
-        i = next(it) % repeats
-        s, e = centres[i], centres[(i + 1) % repeats]
-        topo.route_features([tuple(s)], [tuple(e)], [tuple(c) for c in xy[rng.integers(0, n, size=8)]])
+        return call
 
-    feat_ms = timed(features, repeats)
+    srr_ms = interleaved({"tree": srr(PointIndex), "slab": srr(SlabIndex), "scan": srr(ScanIndex)}, repeats)
+    switch.use(PointIndex)
+
+    # MI: the same questions through today's bounded search and the whole-graph search before it,
+    # campus-wide (start, end and 8 candidates anywhere) and local (end and candidates within
+    # LOCAL_M of the start); the searches' memo is cleared before every call
+    def mi_question(local: bool) -> tuple[list, list, list]:
+        s = centres[int(rng.integers(0, repeats))]
+        if local:
+            e, cands = s + rng.uniform(-LOCAL_M, LOCAL_M, 2), s + rng.uniform(-LOCAL_M, LOCAL_M, (8, 2))
+        else:
+            e, cands = xy[rng.integers(0, n)], xy[rng.integers(0, n, size=8)]
+        point = lambda p: {"x": float(p[0]), "y": float(p[1])}  # noqa: E731
+        return [point(s)], [point(e)], [point(c) for c in cands]
+
+    mi_ms: dict[str, float] = {}
+    for local in (False, True):
+        questions = [mi_question(local) for _ in range(max(4, repeats // 2))]
+        for old_search in (False, True):
+            def mi(q=questions, old_search=old_search) -> None:
+                s, e, c = q[next(it) % len(q)]
+                with mi_search(old_search):
+                    memory_integration(ctx, "q", starts=s, ends=e, candidates=c)
+
+            name = ("local" if local else "campus") + ("_before" if old_search else "_now")
+            mi()  # warm-up (the grid of the map's nodes is built at the first bounded search)
+            mi_ms[name] = timed(mi, len(questions))
     memory.close()
     return {
         "n": n,
         "fill_s": fill,
+        "fill_old_s": fill_old,
         "fill_ref_s": fill_ref,
         "ssr": ssr,
         "srr": srr_ms,
         "vector_load_s": vector_load,
         "vector_mb": vectors.nbytes / 2**20,
-        "mi_ms": mi_ms,
-        "features_ms": feat_ms,
+        "mi": mi_ms,
         "map_build_s": map_build,
         "map_rss_mb": (rss1 - rss0) / 1024,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
@@ -294,15 +342,21 @@ def main() -> None:
     sizes = [int(s) for s in args.sizes.split(",") if s]
     if args.with_1m:
         sizes.append(1_000_000)
+    load = os.getloadavg()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             rows.append(run(n, args.repeats, Path(tmp)))
             r = rows[-1]
             print(
-                f"n={n}: filled in {r['fill_s']:.0f} s (with BM25 index), {r['fill_ref_s']:.0f} s (reference)",
+                f"n={n}: written in {r['fill_s']:.0f} s ({n / r['fill_s']:.0f} segments/s), "
+                f"{r['fill_old_s']:.0f} s row-by-row upserts as before ({n / r['fill_old_s']:.0f}/s), "
+                f"{r['fill_ref_s']:.0f} s the reference",
                 flush=True,
             )
+    after = os.getloadavg()
+    print(f"\nload average (1, 5, 15 min): {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} at the start, "
+          f"{after[0]:.1f} {after[1]:.1f} {after[2]:.1f} at the end, on {os.cpu_count()} cores")  # fmt: skip
 
     def ratio(value: float, ref: float) -> str:
         return f"{value:.1f} ({value / ref:.2f}x)"
@@ -312,27 +366,38 @@ def main() -> None:
         "| memories | SSR reference (dense, schema before hybrid) | SSR dense, new schema "
         "| SSR hybrid, dense part from the vector cache | SSR hybrid, both parts on Milvus "
         "| Milvus hybrid_search (RRFRanker, one collection with both fields) | numpy exact top-10 "
-        "| SRR reference | SRR now | vector cache load s | vector cache MB |"
+        "| vector cache load s | vector cache MB |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         q, ref = r["ssr"], r["ssr"]["reference"]
         print(
             f"| {r['n']:,} | {ref:.1f} | {ratio(q['dense_new'], ref)} | {ratio(q['cache'], ref)} "
             f"| {ratio(q['milvus'], ref)} "
             f"| {ratio(q['milvus_hybrid_search'], ref)} | {ratio(q['numpy'], ref)} "
-            f"| {r['srr']['reference']:.1f} | {ratio(r['srr']['now'], r['srr']['reference'])} "
             f"| {r['vector_load_s']:.1f} | {r['vector_mb']:.0f} |"
         )
-    print(
-        "\n| memories | MI ms (cached map, incl. render) | MI features only ms | map build s | map RSS MB "
-        "| peak RSS MB |"
-    )
-    print("|---|---|---|---|---|---|")
+    print(f"\nSRR (10 m, k=10), median ms of {args.repeats} interleaved calls (ratio to the x-slab before)\n")
+    print("| memories | KD-tree (now) | x-slab scan (before) | scan of every row |")
+    print("|---|---|---|---|")
     for r in rows:
+        q = r["srr"]
+        print(f"| {r['n']:,} | {ratio(q['tree'], q['slab'])} | {q['slab']:.1f} | {ratio(q['scan'], q['slab'])} |")
+    print(
+        f"\nMI (cached map, no VLM: the map is not drawn), median ms; campus: start, end and 8 "
+        f"candidates anywhere; local: end and candidates within {LOCAL_M:.0f} m of the start\n"
+    )
+    print(
+        "| memories | MI campus, bounded (now) | MI campus, whole graph (before) | MI local, bounded (now) "
+        "| MI local, whole graph (before) | map build s | map RSS MB | peak RSS MB |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        m = r["mi"]
         print(
-            f"| {r['n']:,} | {r['mi_ms']:.0f} | {r['features_ms']:.1f} | {r['map_build_s']:.1f} "
-            f"| {r['map_rss_mb']:.0f} | {r['peak_rss_mb']:.0f} |"
+            f"| {r['n']:,} | {ratio(m['campus_now'], m['campus_before'])} | {m['campus_before']:.0f} "
+            f"| {ratio(m['local_now'], m['local_before'])} | {m['local_before']:.0f} "
+            f"| {r['map_build_s']:.1f} | {r['map_rss_mb']:.0f} | {r['peak_rss_mb']:.0f} |"
         )
 
 

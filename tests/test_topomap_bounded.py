@@ -7,8 +7,14 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import dijkstra
 
-from metamemory.topomap import TopoMap
+from metamemory.topomap import TopoMap, search
 from metamemory.topomap.search import bounded_search, widening_search
+
+
+@pytest.fixture(autouse=True)
+def bounded_even_when_small(monkeypatch):
+    """These maps are small: search them by region all the same."""
+    monkeypatch.setattr(search, "WHOLE_GRAPH_NODES", 0)
 
 
 def _map(seed: int) -> TopoMap:

@@ -136,6 +136,9 @@ def widening_search(
 #: density) is searched on the whole graph instead, with a distance limit: cutting it out would
 #: cost more than it saves
 WHOLE_GRAPH_SHARE = 0.5
+#: a map of at most this many nodes is searched whole (with a distance limit): cutting a region out
+#: of it costs more than the search (2,000 nodes: ~2 ms whole, 4-6 ms bounded, measured here)
+WHOLE_GRAPH_NODES = 20_000
 
 
 def bounded_search(
@@ -157,8 +160,8 @@ def bounded_search(
     the ellipses, on the subgraph they cut out, and a distance found within its target's bound is
     the shortest: a shorter path would lie in that ellipse too. A target found farther (or not
     at all) gets twice its bound, and the search runs again. Where the ellipses would cover more than
-    :data:`WHOLE_GRAPH_SHARE` of the map, it runs on the whole graph with the largest bound as
-    its limit (a plain bounded Dijkstra: exact too up to that limit). The ellipses' nodes are
+    :data:`WHOLE_GRAPH_SHARE` of the map (or the map is small: :data:`WHOLE_GRAPH_NODES`), it
+    runs on the whole graph with the largest bound as its limit (a plain bounded Dijkstra: exact too up to that limit). The ellipses' nodes are
     found through ``grid`` (:mod:`.region`).
     """
     from scipy.sparse.csgraph import dijkstra
@@ -170,7 +173,9 @@ def bounded_search(
     while True:
         # padded, so that rounding never leaves out a node the ellipse holds
         pad = 1e-9 * (float(np.abs(s).sum()) + float(bound.max()) + 1.0)
-        nodes = grid.ellipses(s, xy[targets], bound + pad, WHOLE_GRAPH_SHARE * n)
+        nodes = None
+        if n > WHOLE_GRAPH_NODES:
+            nodes = grid.ellipses(s, xy[targets], bound + pad, WHOLE_GRAPH_SHARE * n)
         limit = float(bound.max()) + pad
         if nodes is None:  # the whole graph, as far as the largest bound
             nodes = np.arange(n)
