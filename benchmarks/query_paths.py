@@ -4,18 +4,16 @@ graph with a widening distance limit, and row-by-row upserts for a fill."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import numpy as np
 
-from metamemory.store import cache as cache_module
 from metamemory.store.milvus import MilvusStore
 from metamemory.store.rows import row_batches, to_row
 from metamemory.store.schema import TEXT_FIELDS
 from metamemory.topomap import map as map_module
-from metamemory.topomap.base import dist
+from metamemory.topomap import search
 
 
 class SlabIndex:
@@ -44,51 +42,15 @@ class ScanIndex(SlabIndex):
         return np.flatnonzero(np.hypot(self._xyz[:, 0] - x, self._xyz[:, 1] - y) <= radius)
 
 
-@contextmanager
-def srr_index(store: MilvusStore, kind: type | None) -> Iterator[None]:
-    """``within`` through ``kind`` (None: today's KD-tree) in every record cache of ``store``."""
-    caches = list(store._shared.positions.values()) + [p.cache for p in store._shared.vectors.values()]
-    old = cache_module.PointIndex
-    if kind is not None:
-        cache_module.PointIndex = kind
-    for c in caches:
-        c._index = None
-    try:
-        yield
-    finally:
-        cache_module.PointIndex = old
-        for c in caches:
-            c._index = None
-
-
 def whole_graph_search(graph, labels, xy, grid, link_radius, sources, targets, predecessors=False):
     """MI before: Dijkstra from all sources over the whole graph, its distance limit widening x4
-    until every target in a source's component is reached."""
-    from scipy.sparse.csgraph import dijkstra
-
-    n = graph.shape[0]
-    same = labels[sources][:, None] == labels[targets][None, :]
-    if not same.any():
-        return np.full((len(sources), n), np.inf), (np.full((len(sources), n), -9999) if predecessors else None)
-    straight = dist(xy[sources][:, None, :], xy[targets][None, :, :])
-    limit = 1.5 * float(straight[same].max()) + 4.0 * link_radius
-    while True:
-        res = dijkstra(graph, directed=True, indices=sources, return_predecessors=predecessors, limit=limit)
-        distances, pred = res if predecessors else (res, None)
-        distances = np.atleast_2d(distances)
-        pred = np.atleast_2d(pred) if pred is not None else None
-        if math.isinf(limit) or np.isfinite(distances[:, targets][same]).all():
-            return distances, pred
-        limit *= 4.0
-        if limit > 0.25 * float(graph.data.sum()):
-            limit = np.inf
+    until every target in a source's component is reached (today's path for small maps only)."""
+    return search.whole_graph_search(graph, labels, xy, link_radius, sources, targets, predecessors)
 
 
 @contextmanager
 def mi_search(old: bool) -> Iterator[None]:
     """The map's searches through :func:`whole_graph_search` (``old``) or today's bounded one."""
-    from metamemory.topomap import search
-
     today = map_module.widening_search
     if old:
         map_module.widening_search = whole_graph_search

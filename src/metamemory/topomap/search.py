@@ -97,7 +97,8 @@ def widening_search(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Shortest paths from ``sources`` (node indices) to every target in the same component
     (``labels``), each searched only over the region the source and its targets span
-    (:func:`bounded_search`; ``grid``: the map's nodes by grid cell). Returns (distances,
+    (:func:`bounded_search`; ``grid``: the map's nodes by grid cell), or on a small map
+    (:data:`WHOLE_GRAPH_NODES`) over the whole graph (:func:`whole_graph_search`). Returns (distances,
     predecessors or None), one row per source over all nodes, read-only (remembered: see the
     module docs): exact at the targets and along the routes to them; any other entry is the
     length of some path there (or inf), not necessarily the shortest."""
@@ -116,6 +117,29 @@ def widening_search(
     if found is not None:
         return found
     n = graph.shape[0]
+    if n <= WHOLE_GRAPH_NODES:
+        distances, pred = whole_graph_search(graph, labels, xy, link_radius, sources, targets, predecessors)
+    else:
+        distances, pred = _bounded_rows(graph, labels, xy, grid, link_radius, sources, targets, predecessors)
+    distances.flags.writeable = False
+    if pred is not None:
+        pred.flags.writeable = False
+    _MEMO.put(of, key, (distances, pred))
+    return distances, pred
+
+
+def _bounded_rows(
+    graph: Any,
+    labels: np.ndarray,
+    xy: np.ndarray,
+    grid: NodeGrid,
+    link_radius: float,
+    sources: np.ndarray,
+    targets: np.ndarray,
+    predecessors: bool,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`bounded_search` from each source, as rows over all nodes."""
+    n = graph.shape[0]
     distances = np.full((len(sources), n), np.inf)
     pred = np.full((len(sources), n), -9999, dtype=np.int32) if predecessors else None
     for row, source in enumerate(sources.tolist()):
@@ -125,19 +149,51 @@ def widening_search(
             distances[row, nodes] = d
             if pred is not None and p is not None:
                 pred[row, nodes] = np.where(p >= 0, nodes[np.maximum(p, 0)], -9999)
-    distances.flags.writeable = False
-    if pred is not None:
-        pred.flags.writeable = False
-    _MEMO.put(of, key, (distances, pred))
     return distances, pred
+
+
+def whole_graph_search(
+    graph: Any,
+    labels: np.ndarray,
+    xy: np.ndarray,
+    link_radius: float,
+    sources: np.ndarray,
+    targets: np.ndarray,
+    predecessors: bool = False,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Dijkstra from all ``sources`` at once over the whole graph, its distance limit (first 1.5 x
+    the farthest straight line + 4 link radii) widening x4 until every target in a source's
+    component is reached: exact up to the limit. For small maps (and, before the bounded search,
+    for every map)."""
+    from scipy.sparse.csgraph import dijkstra
+
+    n = graph.shape[0]
+    same = labels[sources][:, None] == labels[targets][None, :]
+    if not same.any():
+        distances = np.full((len(sources), n), np.inf)
+        return distances, (np.full((len(sources), n), -9999) if predecessors else None)
+    straight = dist(xy[sources][:, None, :], xy[targets][None, :, :])
+    limit = 1.5 * float(straight[same].max()) + 4.0 * link_radius
+    while True:
+        res = dijkstra(graph, directed=True, indices=sources, return_predecessors=predecessors, limit=limit)
+        distances, pred = res if predecessors else (res, None)
+        distances = np.atleast_2d(distances)
+        if pred is not None:
+            pred = np.atleast_2d(pred)
+        if math.isinf(limit) or np.isfinite(distances[:, targets][same]).all():
+            return distances, pred
+        # A limit beyond a quarter of the graph's total weight saves nothing: search it all.
+        limit *= 4.0
+        if limit > 0.25 * float(graph.data.sum()):
+            limit = np.inf
 
 
 #: a region whose ellipses would hold more than this share of the nodes (at the map's mean
 #: density) is searched on the whole graph instead, with a distance limit: cutting it out would
 #: cost more than it saves
 WHOLE_GRAPH_SHARE = 0.5
-#: a map of at most this many nodes is searched whole (with a distance limit): cutting a region out
-#: of it costs more than the search (2,000 nodes: ~2 ms whole, 4-6 ms bounded, measured here)
+#: a map of at most this many nodes is searched whole (:func:`whole_graph_search`): cutting regions
+#: out of it costs more than the search (10k nodes: 4 ms whole, 6 ms bounded, measured here)
 WHOLE_GRAPH_NODES = 20_000
 
 
@@ -160,8 +216,8 @@ def bounded_search(
     the ellipses, on the subgraph they cut out, and a distance found within its target's bound is
     the shortest: a shorter path would lie in that ellipse too. A target found farther (or not
     at all) gets twice its bound, and the search runs again. Where the ellipses would cover more than
-    :data:`WHOLE_GRAPH_SHARE` of the map (or the map is small: :data:`WHOLE_GRAPH_NODES`), it
-    runs on the whole graph with the largest bound as its limit (a plain bounded Dijkstra: exact too up to that limit). The ellipses' nodes are
+    :data:`WHOLE_GRAPH_SHARE` of the map, it runs on the whole graph with the largest bound as
+    its limit (a plain bounded Dijkstra: exact too up to that limit). The ellipses' nodes are
     found through ``grid`` (:mod:`.region`).
     """
     from scipy.sparse.csgraph import dijkstra
@@ -173,9 +229,7 @@ def bounded_search(
     while True:
         # padded, so that rounding never leaves out a node the ellipse holds
         pad = 1e-9 * (float(np.abs(s).sum()) + float(bound.max()) + 1.0)
-        nodes = None
-        if n > WHOLE_GRAPH_NODES:
-            nodes = grid.ellipses(s, xy[targets], bound + pad, WHOLE_GRAPH_SHARE * n)
+        nodes = grid.ellipses(s, xy[targets], bound + pad, WHOLE_GRAPH_SHARE * n)
         limit = float(bound.max()) + pad
         if nodes is None:  # the whole graph, as far as the largest bound
             nodes = np.arange(n)
