@@ -119,36 +119,20 @@ def widening_search(
     n = graph.shape[0]
     if n <= WHOLE_GRAPH_NODES:
         distances, pred = whole_graph_search(graph, labels, xy, link_radius, sources, targets, predecessors)
-    else:
-        distances, pred = _bounded_rows(graph, labels, xy, grid, link_radius, sources, targets, predecessors)
+    else:  # from each source over its own region, as rows over all nodes
+        distances = np.full((len(sources), n), np.inf)
+        pred = np.full((len(sources), n), -9999, dtype=np.int32) if predecessors else None
+        for row, source in enumerate(sources.tolist()):
+            wanted = np.unique(targets[labels[targets] == labels[source]])
+            if wanted.size:
+                nodes, d, p = bounded_search(graph, xy, grid, link_radius, source, wanted, predecessors)
+                distances[row, nodes] = d
+                if pred is not None and p is not None:
+                    pred[row, nodes] = np.where(p >= 0, nodes[np.maximum(p, 0)], -9999)
     distances.flags.writeable = False
     if pred is not None:
         pred.flags.writeable = False
     _MEMO.put(of, key, (distances, pred))
-    return distances, pred
-
-
-def _bounded_rows(
-    graph: Any,
-    labels: np.ndarray,
-    xy: np.ndarray,
-    grid: NodeGrid,
-    link_radius: float,
-    sources: np.ndarray,
-    targets: np.ndarray,
-    predecessors: bool,
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """:func:`bounded_search` from each source, as rows over all nodes."""
-    n = graph.shape[0]
-    distances = np.full((len(sources), n), np.inf)
-    pred = np.full((len(sources), n), -9999, dtype=np.int32) if predecessors else None
-    for row, source in enumerate(sources.tolist()):
-        wanted = np.unique(targets[labels[targets] == labels[source]])
-        if wanted.size:
-            nodes, d, p = bounded_search(graph, xy, grid, link_radius, source, wanted, predecessors)
-            distances[row, nodes] = d
-            if pred is not None and p is not None:
-                pred[row, nodes] = np.where(p >= 0, nodes[np.maximum(p, 0)], -9999)
     return distances, pred
 
 
