@@ -18,7 +18,8 @@ Retrieval is measured in one run, interleaved query by query so that machine loa
 Beside today's paths, the ones before issue 21 in the same run (:mod:`query_paths`): SRR through
 the x-slab scan (and a scan of every row) instead of the KD-tree, MI through the whole-graph
 Dijkstra instead of the bounded one (campus-wide and local questions), and the fill as row-by-row
-upserts (into a second memory) instead of column batches that insert new ids. The machine's load
+upserts (into a second memory, at most OLD_FILL_MAX records) instead of column batches that
+insert new ids. The machine's load
 average is printed with the tables.
 
     python benchmarks/query.py [--sizes 10000,100000] [--with-1m] [--repeats 20]
@@ -26,7 +27,8 @@ average is printed with the tables.
 Targets (issue 3) at 100k on a 2-core machine: SSR <= 50 ms, SRR <= 20 ms, MI with the map cached
 <= 200 ms; at 1M the map builds in under a minute and memory stays under 4 GB. Hybrid retrieval:
 SSR and SRR within 10 % of the reference. Issue 21 at 1M: SRR <= 5 ms, MI <= 150 ms, a fill of
->= 10k segments/s (``--with-1m`` fills Milvus Lite three times: hours on a 2-core machine).
+>= 10k segments/s. ``--with-1m`` fills two 1M memories and the before-path's 100k (at ~4k
+segments/s here, about 10 minutes of filling on a 2-core machine).
 """
 
 from __future__ import annotations
@@ -159,6 +161,9 @@ class _Route:
 
 
 GAP_S = 0.2
+#: the fill as before (row-by-row upserts, slowing as the memory grows) is timed on at most this
+#: many records (at 1M it would take about half an hour)
+OLD_FILL_MAX = 100_000
 #: how far from the start a local MI question's end and candidates lie (m)
 LOCAL_M = 100.0
 
@@ -214,8 +219,9 @@ class _IndexSwitch:
 
 def run(n: int, repeats: int, work: Path) -> dict[str, float]:
     memory, vectors, captions, fill = make_memory(work / f"mem-{n}", n)
-    old, _, _, fill_old = make_memory(work / f"old-{n}", n, old_fill=True)
-    assert old.store.count() == memory.store.count() == n
+    n_old = min(n, OLD_FILL_MAX)
+    old, _, _, fill_old = make_memory(work / f"old-{n}", n_old, old_fill=True)
+    assert old.store.count() == n_old and memory.store.count() == n
     old.close()
     reference, _, _, fill_ref = make_memory(work / f"ref-{n}", n, text_index=False)
     assert memory.store.supports_text and not reference.store.supports_text
@@ -234,8 +240,8 @@ def run(n: int, repeats: int, work: Path) -> dict[str, float]:
     store = memory.store
     assert isinstance(store, MilvusStore)
     t = time.perf_counter()
-    assert store.load_vectors(timeout=600)
-    vector_load = time.perf_counter() - t
+    # off above VECTOR_CACHE_MAX_BYTES of embeddings (1M x 384): then "cache" below is on Milvus too
+    vector_load = time.perf_counter() - t if store.load_vectors(timeout=600) else float("nan")
     # the same file, without the vector cache: both parts of the hybrid search on Milvus
     on_milvus = MilvusStore(memory.store_uri, DIM, vector_cache=False)
     target = "a red chair next to a vending machine"
@@ -319,6 +325,7 @@ def run(n: int, repeats: int, work: Path) -> dict[str, float]:
         "n": n,
         "fill_s": fill,
         "fill_old_s": fill_old,
+        "fill_old_n": n_old,
         "fill_ref_s": fill_ref,
         "ssr": ssr,
         "srr": srr_ms,
@@ -350,7 +357,8 @@ def main() -> None:
             r = rows[-1]
             print(
                 f"n={n}: written in {r['fill_s']:.0f} s ({n / r['fill_s']:.0f} segments/s), "
-                f"{r['fill_old_s']:.0f} s row-by-row upserts as before ({n / r['fill_old_s']:.0f}/s), "
+                f"{r['fill_old_s']:.0f} s for {r['fill_old_n']:,} as row-by-row upserts as before "
+                f"({r['fill_old_n'] / r['fill_old_s']:.0f}/s), "
                 f"{r['fill_ref_s']:.0f} s the reference",
                 flush=True,
             )
