@@ -10,7 +10,9 @@ dense and the BM25 ranking in process (:mod:`.fusion`).
 For a Lite file (``cache`` on), the ids, positions and times of all records are cached in the
 process at the first :meth:`~MilvusStore.positions` / :meth:`~MilvusStore.within` call and kept
 current by :meth:`~MilvusStore.add` and :meth:`~MilvusStore.delete` (the file lock guarantees no
-other process writes); ``within`` selects ids with numpy and fetches only the hits. The first
+other process writes); ``within`` selects ids with a KD-tree (:mod:`.spatial`) and fetches only
+the hits. Writes go in column batches, and a Lite file inserts the ids it does not hold yet rather
+than upserting them (:mod:`.bulk`). The first
 hybrid search starts loading whole records into memory in the background (:mod:`.preload`; the
 embeddings are 4 bytes x dimension per record, 146 MiB for 100k x 384, and the captions and other
 fields come on top; 7-10 s for 100k here; not above VECTOR_CACHE_MAX_BYTES of embeddings). Once
