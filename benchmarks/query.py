@@ -403,8 +403,8 @@ def main() -> None:
     for r in rows:
         m = r["mi"]
         print(
-            f"| {r['n']:,} | {ratio(m['campus_now'], m['campus_before'])} | {m['campus_before']:.0f} "
-            f"| {ratio(m['local_now'], m['local_before'])} | {m['local_before']:.0f} "
+            f"| {r['n']:,} | {ratio(m['campus_now'], m['campus_before'])} | {m['campus_before']:.1f} "
+            f"| {ratio(m['local_now'], m['local_before'])} | {m['local_before']:.1f} "
             f"| {r['map_build_s']:.1f} | {r['map_rss_mb']:.0f} | {r['peak_rss_mb']:.0f} |"
         )
 
