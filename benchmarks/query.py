@@ -46,6 +46,7 @@ import numpy as np
 
 from metamemory import Memory, MemoryRecord
 from metamemory.backends.fake import FakeEmbedder
+from metamemory.store.bulk import ColumnWriter
 from metamemory.store.milvus import MilvusStore
 from metamemory.store.schema import create_one_collection
 from metamemory.store.spatial import PointIndex
@@ -117,12 +118,13 @@ def library_collection(store: MilvusStore, vectors: np.ndarray, captions: list[s
 
     client, name = store._conn.client, "library_hybrid"
     create_one_collection(client, pymilvus, name, DIM)
+    writer = ColumnWriter(store._conn)  # a new collection: inserts, in column batches (1M: minutes)
     for s in range(0, len(captions), 1000):
         rows = [
             {"id": f"bench-{i:07d}", "embedding": vectors[i], "caption": captions[i]}
             for i in range(s, min(len(captions), s + 1000))
         ]
-        client.upsert(name, rows)
+        writer.write("insert", name, rows)
     return name
 
 
