@@ -1,5 +1,6 @@
-"""Searching the map's graph: Dijkstra from the sources only, with a search radius that widens
-until the targets are reached, and the route a search's predecessors trace.
+"""Searching the map's graph: Dijkstra from the sources only, over the region a source and its
+targets span (ellipses that widen until the targets are reached within them), and the route a
+search's predecessors trace.
 
 A search's result depends only on the graph, its arrays and the node indices, and a map never
 changes them in place (a grown map has new ones), so :func:`widening_search` remembers its results
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from .base import Route, dist
+from .region import NodeGrid
 
 
 def import_dependencies() -> None:
@@ -87,15 +89,19 @@ def widening_search(
     graph: Any,
     labels: np.ndarray,
     xy: np.ndarray,
+    grid: NodeGrid,
     link_radius: float,
     sources: np.ndarray,
     targets: np.ndarray,
     predecessors: bool = False,
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Dijkstra over ``graph`` from ``sources`` (node indices) until every target in the same
-    component (``labels``) is reached: the search radius starts near the straight-line distance
-    and widens. Returns (distances, predecessors or None), one row per source, read-only
-    (remembered: see the module docs)."""
+    """Shortest paths from ``sources`` (node indices) to every target in the same component
+    (``labels``), each searched only over the region the source and its targets span
+    (:func:`bounded_search`; ``grid``: the map's nodes by grid cell), or on a small map
+    (:data:`WHOLE_GRAPH_NODES`) over the whole graph (:func:`whole_graph_search`). Returns (distances,
+    predecessors or None), one row per source over all nodes, read-only (remembered: see the
+    module docs): exact at the targets and along the routes to them; any other entry is the
+    length of some path there (or inf), not necessarily the shortest."""
     sources = np.asarray(sources)
     targets = np.asarray(targets)
     of = (graph, labels, xy)
@@ -110,7 +116,19 @@ def widening_search(
     found = _MEMO.get(of, key)
     if found is not None:
         return found
-    distances, pred = _widening_search(graph, labels, xy, link_radius, sources, targets, predecessors)
+    n = graph.shape[0]
+    if n <= WHOLE_GRAPH_NODES:
+        distances, pred = whole_graph_search(graph, labels, xy, link_radius, sources, targets, predecessors)
+    else:  # from each source over its own region, as rows over all nodes
+        distances = np.full((len(sources), n), np.inf)
+        pred = np.full((len(sources), n), -9999, dtype=np.int32) if predecessors else None
+        for row, source in enumerate(sources.tolist()):
+            wanted = np.unique(targets[labels[targets] == labels[source]])
+            if wanted.size:
+                nodes, d, p = bounded_search(graph, xy, grid, link_radius, source, wanted, predecessors)
+                distances[row, nodes] = d
+                if pred is not None and p is not None:
+                    pred[row, nodes] = np.where(p >= 0, nodes[np.maximum(p, 0)], -9999)
     distances.flags.writeable = False
     if pred is not None:
         pred.flags.writeable = False
@@ -118,7 +136,7 @@ def widening_search(
     return distances, pred
 
 
-def _widening_search(
+def whole_graph_search(
     graph: Any,
     labels: np.ndarray,
     xy: np.ndarray,
@@ -127,6 +145,10 @@ def _widening_search(
     targets: np.ndarray,
     predecessors: bool = False,
 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Dijkstra from all ``sources`` at once over the whole graph, its distance limit (first 1.5 x
+    the farthest straight line + 4 link radii) widening x4 until every target in a source's
+    component is reached: exact up to the limit. For small maps (and, before the bounded search,
+    for every map)."""
     from scipy.sparse.csgraph import dijkstra
 
     n = graph.shape[0]
@@ -148,6 +170,66 @@ def _widening_search(
         limit *= 4.0
         if limit > 0.25 * float(graph.data.sum()):
             limit = np.inf
+
+
+#: a region whose ellipses would hold more than this share of the nodes (at the map's mean
+#: density) is searched on the whole graph instead, with a distance limit: cutting it out would
+#: cost more than it saves
+WHOLE_GRAPH_SHARE = 0.5
+#: a map of at most this many nodes is searched whole (:func:`whole_graph_search`): cutting regions
+#: out of it costs more than the search (10k nodes: 4 ms whole, 6 ms bounded, measured here)
+WHOLE_GRAPH_NODES = 20_000
+
+
+def bounded_search(
+    graph: Any,
+    xy: np.ndarray,
+    grid: NodeGrid,
+    link_radius: float,
+    source: int,
+    targets: np.ndarray,
+    predecessors: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Dijkstra from ``source`` over the nodes that can lie on a short enough path to one of
+    ``targets`` (all reachable from it): (nodes, their distances, their predecessors as indices
+    into nodes, negative for none, or None). Exact at every target and along the routes to them.
+
+    An edge is never shorter than the straight line between its ends, so a path from s to t of
+    length at most L keeps to the ellipse |s - v| + |v - t| <= L. Each target t gets a bound L_t
+    (first 1.2 x its straight-line distance + 4 link radii); the search runs over the union of
+    the ellipses, on the subgraph they cut out, and a distance found within its target's bound is
+    the shortest: a shorter path would lie in that ellipse too. A target found farther (or not
+    at all) gets twice its bound, and the search runs again. Where the ellipses would cover more than
+    :data:`WHOLE_GRAPH_SHARE` of the map, it runs on the whole graph with the largest bound as
+    its limit (a plain bounded Dijkstra: exact too up to that limit). The ellipses' nodes are
+    found through ``grid`` (:mod:`.region`).
+    """
+    from scipy.sparse.csgraph import dijkstra
+
+    n = graph.shape[0]
+    s = xy[source]
+    straight = dist(xy[targets], s[None, :])
+    bound = 1.2 * straight + 4.0 * link_radius
+    while True:
+        # padded, so that rounding never leaves out a node the ellipse holds
+        pad = 1e-9 * (float(np.abs(s).sum()) + float(bound.max()) + 1.0)
+        nodes = grid.ellipses(s, xy[targets], bound + pad, WHOLE_GRAPH_SHARE * n)
+        limit = float(bound.max()) + pad
+        if nodes is None:  # the whole graph, as far as the largest bound
+            nodes = np.arange(n)
+            res = dijkstra(graph, directed=True, indices=source, return_predecessors=predecessors, limit=limit)
+        else:
+            sub = graph[nodes][:, nodes]
+            at = int(np.searchsorted(nodes, source))
+            res = dijkstra(sub, directed=True, indices=at, return_predecessors=predecessors, limit=limit)
+        d, p = res if predecessors else (res, None)
+        local = np.searchsorted(nodes, targets)
+        found = d[local]
+        if (found <= bound).all():
+            return nodes, d, p
+        if limit >= float(graph.data.sum()):  # no path is longer than every edge together
+            return nodes, d, p
+        bound = np.where(found <= bound, bound, 2.0 * bound)
 
 
 def traced_route(
