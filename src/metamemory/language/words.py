@@ -63,7 +63,7 @@ DISTANCE_WORDS = wordset("far walk walking distance distant trek trip travel ste
 LEAST_WORDS = wordset("least fewest minimum smallest shortest lowest")
 #: modal verbs of what would happen: "which X would I pass first" asks for the nearest, "which X
 #: did I see first" for the order of what happened
-HYPOTHETICAL = wordset("would will should could shall 'd")
+HYPOTHETICAL = wordset("would will should could shall")
 
 #: nouns for people and for time: never the thing a question is about ("my friend", "ten minutes")
 #: the asker's body: "at my feet", "grazed his knee" name no thing to look for
@@ -90,9 +90,9 @@ PLACE_NOUNS = wordset(
 )
 RELATIONAL_NOUNS = wordset("side sides other others front back left right middle top bottom rear edge")
 
-#: nouns of talk, not of things: "I need your help", "quick question", "if it's no trouble"
 #: ordinal words: "which would I hit first" names no thing
 ORDINALS = wordset("first second third fourth fifth last next")
+#: nouns of talk, not of things: "I need your help", "quick question", "if it's no trouble"
 ABSTRACT = wordset("help question favour favor trouble idea way thing things stuff moment bother hand look")
 
 STOP_WORDS = (

@@ -196,9 +196,7 @@ def _binary(s: str) -> str:
         return POSITION  # "Can I get water on the way?": a need, answered with a place
     if re.match(r"(?:can|could|would|will|might|may|shall)\s+you\b", s, F):
         return POSITION  # "Could you do me a favour and find ...", "might you know its whereabouts": a request
-    if re.match(r"(?:do|does)\s+(?:you|we|they|anyone|anybody|someone|somebody|people)\s+", s, F) and _HOLDS.match(
-        re.sub(r"^\w+\s+\w+\s+", "", s)
-    ):
+    if re.match(r"(?:do|does)\s+(?:you|we|they|anyone|anybody|someone|somebody|people)\s+" + _HOLDS.pattern, s, F):
         return POSITION  # "Do you have a charger?", "Do they have any snack machines ...?": where one is
     return BINARY
 

@@ -222,13 +222,13 @@ _NOT_NAMES = frozenset(["hey", "hi", "hello", "quick", "smoke", "help", "sorry",
 
 
 #: the cues by their length in words, longest first: a dictionary look-up per length
+_CUE_LENGTHS = sorted({len(c) for c, _ in _CUES}, reverse=True)
+_CUE_ROLES = {c: r for c, r in reversed(_CUES)}
 #: "next to it", "near that": a thing near what the context talks about
 NEAR_PRONOUN = re.compile(
     r"\b(?:" + "|".join(r"\s+".join(map(re.escape, c)) for c, r in _CUES if r == Role.NEAR) + r")\s+(?:it|that|this|them)(?=\s*[?.!,;:]|\s*$)",
     re.IGNORECASE,
 )
-_CUE_LENGTHS = sorted({len(c) for c, _ in _CUES}, reverse=True)
-_CUE_ROLES = {c: r for c, r in reversed(_CUES)}
 
 
 def _cue_before(toks: list[_Tok], i: int) -> tuple[tuple[str, ...], Role] | None:
