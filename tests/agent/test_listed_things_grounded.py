@@ -1,5 +1,5 @@
 """A list of things seen together keeps the things the memory's captions speak of: words the list
-took in that name nothing the memory saw ("in your footage") are left out, and a thing's
+took in that name nothing the memory saw ("in the clip you took") are left out, and a thing's
 trailing words no caption uses are cut. Hand-made memory and questions."""
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def memory(tmp_path_factory):
 
 def test_words_of_the_telling_are_left_out_of_the_list(memory):
     answer = answer_question(
-        memory, "I remember a red armchair, a tall lamp and a crate side by side in your footage. What room was that?", planner="rules"
+        memory, "Remember the red armchair, the tall lamp and a crate next to one another in the clip you took? Which room is it?", planner="rules"
     )
     notes = " ".join(str(s.content) for s in answer.trace.steps)
     assert "the listed things the captions speak of" in notes

@@ -37,17 +37,17 @@ def test_an_adverbs_superlative_of_nearness():
 
 
 def test_an_ordinal_names_no_thing():
-    p = parse_question("Leaving the Annex with a parcel; of the lockers you saw, which would I hit first?")
+    p = parse_question("Heading out of the Annex now; among the lockers, which one will I pass first?")
     assert p.target == "locker" and p.start == "Annex" and p.nearest
 
 
 def test_that_spot_after_a_stated_position_is_the_position_not_a_landmark():
-    p = parse_question("I'm standing at (3, 4). Which lamp is closest to that point?")
+    p = parse_question("I stand at 3, 4 at the moment; the lamp closest to that spot, please?")
     assert p.at == (3.0, 4.0) and p.landmark is None and p.nearest
 
 
 def test_an_infinitive_after_on_the_way_is_no_destination():
-    p = parse_question("Lunch in the Atrium and then off to Room 12, I'd like a bin on the way to toss my cup")
+    p = parse_question("Breakfast at the Atrium, then on towards Room 12: I want a bin on the way to toss my cup")
     assert (p.target, p.start, p.end) == ("bin", "Atrium", "Room 12")
 
 
@@ -69,10 +69,10 @@ def test_contractions_typed_without_apostrophes():
 
 
 def test_a_lower_case_asker_on_a_lower_case_place():
-    p = parse_question("im strolling along the river walk, closest kiosk to me?")
+    p = parse_question("im wandering along the river walk, nearest kiosk to me?")
     assert (p.target, p.start, p.nearest) == ("kiosk", "river walk", True)
 
 
 def test_a_superlative_of_nearness_is_the_relation_not_part_of_the_thing():
-    p = parse_question("Starting at the Atrium, what's the quickest kiosk to reach?")
+    p = parse_question("From the Atrium, the quickest kiosk to get to?")
     assert (p.target, p.start, p.nearest) == ("kiosk", "Atrium", True)

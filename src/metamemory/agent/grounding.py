@@ -161,7 +161,7 @@ class Grounding:
         things = [self._as_captions_say(t, vocabulary) for t in q.things]
         parts = {t: _grounded_part(t, vocabulary) for t in things}
         # a thing said with an article ("a piano") is one the asker says is there: kept, for the
-        # memory's support to refuse; words the list took in have none ("in your footage")
+        # memory's support to refuse; words the list took in have none ("in the clip you took")
         grounded = list(dict.fromkeys(p or t for t, p in parts.items() if p or _with_article(q.text, t)))
         if sum(p is not None for p in parts.values()) >= 2 and grounded != things:
             self.trace.note("note", f"grounded: the listed things the captions speak of are {grounded} (of {things})")
